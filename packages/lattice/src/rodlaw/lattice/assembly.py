@@ -1,0 +1,277 @@
+"""Vectorized residual and tangent of a spring lattice.
+
+One energy per spring, ``U = k l0^2 * law.energy(l / l0)``, gives the internal
+force (its gradient) and the tangent stiffness (its Hessian). For a spring
+from node a to node b with unit vector e, tension T and ``dT/dl``:
+
+    grad_b = -grad_a = T e,
+    K_aa = K_bb = -K_ab = dT/dl e e^T + T / l (I - e e^T).
+
+The sparsity pattern and every scatter index are computed once per lattice;
+each evaluation is a handful of array operations and one ``np.bincount``, with
+no Python loop over springs or nodes. The tangent is assembled straight into
+LAPACK's symmetric band storage (free degrees of freedom ordered for a narrow
+band: layer by layer, or reverse Cuthill-McKee for general networks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from .geometry import Lattice
+from .loads import LoadModel
+
+__all__ = ["Assembler", "SpringState", "Tangent"]
+
+
+@dataclass
+class SpringState:
+    """Per-spring quantities at one configuration (arrays of shape (m,) or (m, 3))."""
+
+    x: np.ndarray  # (n_nodes, 3) positions
+    length: np.ndarray
+    unit: np.ndarray
+    tension: np.ndarray
+    dtension: np.ndarray  # dT/dl
+
+    @property
+    def strain(self) -> np.ndarray:
+        return self._strain  # type: ignore[attr-defined,no-any-return]
+
+
+class Tangent:
+    """The tangent stiffness ``dR/du`` over the free degrees of freedom.
+
+    The spring part is symmetric and kept in LAPACK lower band storage; a
+    configuration-dependent load adds a dense, generally unsymmetric block on
+    the tip-face degrees of freedom.
+
+    Attributes
+    ----------
+    n : int
+        Number of free degrees of freedom.
+    kd : int
+        Half bandwidth (number of sub-diagonals).
+    symmetric : bool
+        True when there is no load block (dead forces only).
+    """
+
+    def __init__(self, assembler: Assembler, kb: np.ndarray,
+                 load_block: np.ndarray | None) -> None:
+        self._asm = assembler
+        self._kb = kb
+        self.n = assembler.n_free
+        self.kd = assembler.kd
+        self.load_block = load_block
+        self.symmetric = load_block is None
+
+    def lower_band(self) -> np.ndarray:
+        """Lower band of the symmetric spring part, Fortran-ordered shape (kd + 1, n).
+
+        A fresh array on every call (factorizations may overwrite it).
+        """
+        asm = self._asm
+        vals = self._kb.reshape(-1)[asm.band_src] * asm.band_sign
+        flat = np.bincount(asm.band_target, weights=vals, minlength=(self.kd + 1) * self.n)
+        return flat.reshape(self.n, self.kd + 1).T
+
+    def general_band(self) -> np.ndarray:
+        """Full band with ``kd`` extra rows for LU fill, shape (3 kd + 1, n), Fortran order.
+
+        Row ``2 kd + i - j`` of column ``j`` holds ``A[i, j]`` (LAPACK ``gbtrf`` layout).
+        """
+        kd, n = self.kd, self.n
+        low = self.lower_band()
+        ab = np.zeros((3 * kd + 1, n), order="F")
+        ab[2 * kd:, :] = low
+        for d in range(1, kd + 1):  # mirror the strict lower band into the upper band
+            ab[2 * kd - d, d:] = low[d, : n - d]
+        if self.load_block is not None:
+            dofs, block = self._asm.tip_dofs, self.load_block
+            keep = dofs >= 0
+            rows, cols = np.meshgrid(dofs[keep], dofs[keep], indexing="ij")
+            ab[2 * kd + rows - cols, cols] -= block[np.ix_(keep, keep)]
+        return ab
+
+    @cached_property
+    def csr(self) -> sp.csr_matrix:
+        """The tangent as a CSR matrix (for general sparse solvers and products)."""
+        asm = self._asm
+        vals = self._kb.reshape(-1)[asm.full_src] * asm.full_sign
+        mat = sp.coo_matrix((vals, (asm.full_rows, asm.full_cols)), shape=(self.n, self.n))
+        mat = mat.tocsr()
+        if self.load_block is not None:
+            dofs = asm.tip_dofs
+            keep = dofs >= 0
+            rows, cols = np.meshgrid(dofs[keep], dofs[keep], indexing="ij")
+            mat = mat - sp.csr_matrix(
+                (self.load_block[np.ix_(keep, keep)].ravel(), (rows.ravel(), cols.ravel())),
+                shape=mat.shape)
+        mat.sum_duplicates()
+        return mat
+
+    def matvec(self, v: np.ndarray) -> np.ndarray:
+        return self.csr @ v
+
+
+class Assembler:
+    """Residual and tangent of a lattice under a load, over its free degrees of freedom.
+
+    Parameters
+    ----------
+    lattice : Lattice
+    load : LoadModel
+    ordering : {"auto", "natural", "rcm"}
+        Numbering of the free degrees of freedom. ``auto`` keeps the natural
+        (layer by layer) numbering unless reverse Cuthill-McKee narrows the band.
+    """
+
+    def __init__(self, lattice: Lattice, load: LoadModel, ordering: str = "auto") -> None:
+        if ordering not in ("auto", "natural", "rcm"):
+            raise ValueError(f"ordering must be 'auto', 'natural' or 'rcm', got {ordering!r}")
+        self.lattice = lattice
+        self.load = load
+        n = lattice.n_nodes
+        a, b = lattice.springs[:, 0], lattice.springs[:, 1]
+        self._a, self._b = a, b
+        self._k = lattice.stiffness
+        self._l0 = lattice.rest_length
+        tip = load.tip
+        node_order = self._node_order(ordering, n, a, b, tip)
+        free = ~lattice.fixed
+        dof = np.full((n, 3), -1, dtype=np.int64)
+        ordered_free = free[node_order]
+        dof_ordered = np.full((n, 3), -1, dtype=np.int64)
+        dof_ordered[ordered_free] = np.arange(int(ordered_free.sum()))
+        dof[node_order] = dof_ordered
+        self.dof = dof
+        self.n_free = int(free.sum())
+        if self.n_free == 0:
+            raise ValueError("the lattice has no free degree of freedom (everything is fixed)")
+        self.free = free
+        self.tip_dofs = dof[tip].reshape(-1)
+
+        da, db = dof[a], dof[b]
+        # residual scatter: spring force on a (-T e) and b (+T e), fixed dofs to a dump slot
+        dump = self.n_free
+        self._res_index = np.concatenate([np.where(da < 0, dump, da).ravel(),
+                                          np.where(db < 0, dump, db).ravel()])
+        # tangent scatter: blocks (a,a,+), (b,b,+), (a,b,-), (b,a,-) of the 3x3 spring block
+        blocks = ((da, da, 1.0), (db, db, 1.0), (da, db, -1.0), (db, da, -1.0))
+        m = a.size
+        src_base = np.arange(m * 9, dtype=np.int64).reshape(m, 3, 3)
+        kd = 0
+        if tip.size:
+            td = self.tip_dofs[self.tip_dofs >= 0]
+            kd = int(td.max() - td.min()) if td.size else 0
+        band_src, band_target, band_sign = [], [], []
+        full_src, full_rows, full_cols, full_sign = [], [], [], []
+        for p, q, sign in blocks:
+            rows = np.broadcast_to(p[:, :, None], (m, 3, 3))
+            cols = np.broadcast_to(q[:, None, :], (m, 3, 3))
+            ok = (rows >= 0) & (cols >= 0)
+            r, c, s = rows[ok], cols[ok], src_base[ok]
+            if r.size:
+                kd = max(kd, int(np.max(np.abs(r - c))))
+            full_src.append(s)
+            full_rows.append(r)
+            full_cols.append(c)
+            full_sign.append(np.full(r.size, sign))
+            low = r >= c
+            band_src.append(s[low])
+            band_target.append((r[low], c[low]))
+            band_sign.append(np.full(int(low.sum()), sign))
+        self.kd = kd
+        rows = np.concatenate([t[0] for t in band_target])
+        cols = np.concatenate([t[1] for t in band_target])
+        target = cols * (kd + 1) + (rows - cols)  # Fortran layout of (kd+1, n)
+        order = np.argsort(target, kind="stable")
+        self.band_target = target[order]
+        self.band_src = np.concatenate(band_src)[order]
+        self.band_sign = np.concatenate(band_sign)[order]
+        self.full_src = np.concatenate(full_src)
+        self.full_rows = np.concatenate(full_rows)
+        self.full_cols = np.concatenate(full_cols)
+        self.full_sign = np.concatenate(full_sign)
+
+    @staticmethod
+    def _node_order(ordering: str, n: int, a: np.ndarray, b: np.ndarray,
+                    tip: np.ndarray) -> np.ndarray:
+        natural = np.arange(n)
+        if ordering == "natural":
+            return natural
+        graph = sp.coo_matrix((np.ones(a.size), (a, b)), shape=(n, n))
+        graph = (graph + graph.T).tocsr()
+        rcm = np.asarray(reverse_cuthill_mckee(graph, symmetric_mode=True), dtype=np.int64)
+        if ordering == "rcm":
+            return rcm
+
+        def bandwidth(order: np.ndarray) -> int:
+            pos = np.empty(n, dtype=np.int64)
+            pos[order] = np.arange(n)
+            bw = int(np.max(np.abs(pos[a] - pos[b])))
+            if tip.size:
+                bw = max(bw, int(pos[tip].max() - pos[tip].min()))
+            return bw
+
+        return rcm if bandwidth(rcm) < bandwidth(natural) else natural
+
+    # ------------------------------------------------------------------ state
+    def full_positions(self, u: np.ndarray) -> np.ndarray:
+        """Node positions (n_nodes, 3) from free displacements u (n_free,)."""
+        x = self.lattice.nodes.copy()
+        x[self.free] += u[self.dof[self.free]]
+        return x
+
+    def free_vector(self, v: np.ndarray) -> np.ndarray:
+        """Restrict a nodal array (n_nodes, 3) to the free degrees of freedom (n_free,)."""
+        out = np.empty(self.n_free)
+        out[self.dof[self.free]] = v[self.free]
+        return out
+
+    def state(self, x: np.ndarray) -> SpringState:
+        """Spring lengths, directions and tensions at positions x (n_nodes, 3)."""
+        d = x[self._b] - x[self._a]
+        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        unit = d / length[:, None]
+        stretch = length / self._l0
+        tension = self._k * self._l0 * self.lattice.law.tension(stretch)
+        dtension = self._k * self.lattice.law.dtension(stretch)
+        st = SpringState(x=x, length=length, unit=unit, tension=tension, dtension=dtension)
+        st._strain = stretch - 1.0  # type: ignore[attr-defined]
+        return st
+
+    def energy(self, st: SpringState) -> float:
+        """Stored elastic energy of the springs."""
+        stretch = st.length / self._l0
+        return float(np.sum(self._k * self._l0**2 * self.lattice.law.energy(stretch)))
+
+    def external(self, st: SpringState, lam: float) -> np.ndarray:
+        """External nodal forces (n_nodes, 3) at load factor lam."""
+        return self.load.forces(st.x, lam)
+
+    def residual(self, st: SpringState, lam: float) -> np.ndarray:
+        """Out-of-balance force ``f_int - f_ext`` over the free dofs, shape (n_free,)."""
+        te = st.tension[:, None] * st.unit
+        vals = np.concatenate([-te.ravel(), te.ravel()])
+        f_int = np.bincount(self._res_index, weights=vals, minlength=self.n_free + 1)[:-1]
+        return f_int - self.free_vector(self.external(st, lam))
+
+    def internal_force(self, st: SpringState) -> np.ndarray:
+        te = st.tension[:, None] * st.unit
+        vals = np.concatenate([-te.ravel(), te.ravel()])
+        return np.bincount(self._res_index, weights=vals, minlength=self.n_free + 1)[:-1]
+
+    def tangent(self, st: SpringState, lam: float) -> Tangent:
+        """Tangent stiffness ``dR/du`` at the state (spring part + load stiffness)."""
+        e = st.unit
+        geo = st.tension / st.length
+        kb = (st.dtension - geo)[:, None, None] * (e[:, :, None] * e[:, None, :])
+        kb[:, [0, 1, 2], [0, 1, 2]] += geo[:, None]
+        block = self.load.jacobian(st.x, lam)
+        return Tangent(self, kb, block)

@@ -1,0 +1,268 @@
+"""Following the load: adaptive load stepping and the arc-length (Riks) method.
+
+Load control tries the whole load in one increment first and cuts the
+increment only when Newton fails, growing it again when convergence is easy:
+no more increments than convergence needs. The arc-length method (Crisfield's
+cylindrical constraint ``|du| = dl``) also follows the equilibrium path through
+limit points, where load control cannot.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .assembly import Assembler
+from .linsolve import LinearSolver, SingularTangentError
+from .newton import NewtonOptions, NewtonResult, newton
+
+__all__ = ["ArcLength", "LoadStepping", "PathResult", "arc_length", "load_control"]
+
+log = logging.getLogger("rodlaw.lattice")
+
+
+@dataclass(frozen=True)
+class LoadStepping:
+    """Adaptive load-increment control.
+
+    Parameters
+    ----------
+    initial : float
+        First increment of the load factor (1.0: try the whole load at once).
+    min_step : float
+        Smallest increment before the solve gives up.
+    max_step : float
+        Largest increment.
+    grow, cut : float
+        Factors applied after an easy increment / a failed one.
+    easy_iterations : int
+        An increment converged in at most this many iterations is "easy".
+    """
+
+    initial: float = 1.0
+    min_step: float = 1e-4
+    max_step: float = 1.0
+    grow: float = 2.0
+    cut: float = 0.5
+    easy_iterations: int = 6
+
+    def __post_init__(self) -> None:
+        if not 0 < self.min_step <= self.initial <= self.max_step <= 1.0:
+            raise ValueError(
+                "load stepping needs 0 < min_step <= initial <= max_step <= 1, got "
+                f"min_step={self.min_step}, initial={self.initial}, max_step={self.max_step}")
+        if not (self.grow >= 1.0 and 0 < self.cut < 1):
+            raise ValueError(f"need grow >= 1 and 0 < cut < 1, got {self.grow}, {self.cut}")
+
+    @classmethod
+    def fixed(cls, steps: int) -> LoadStepping:
+        """``steps`` equal increments (still cut if one fails)."""
+        if not (isinstance(steps, int) and steps >= 1):
+            raise ValueError(f"load_steps must be 'auto' or an integer >= 1, got {steps!r}")
+        h = 1.0 / steps
+        return cls(initial=h, max_step=h, grow=1.0, min_step=min(1e-4, h))
+
+
+@dataclass(frozen=True)
+class ArcLength:
+    """Arc-length (Riks) continuation options.
+
+    Parameters
+    ----------
+    initial : float
+        Load-factor increment of the first predictor (sets the arc length).
+    max_steps : int
+        Arc-length increments allowed before giving up.
+    target_iterations : int
+        The arc length is scaled by ``sqrt(target / iterations)`` after each
+        increment.
+    min_length_ratio : float
+        The solve gives up when the arc length falls below this fraction of
+        the first one.
+    """
+
+    initial: float = 0.1
+    max_steps: int = 500
+    target_iterations: int = 5
+    min_length_ratio: float = 1e-6
+
+
+@dataclass
+class PathResult:
+    u: np.ndarray
+    load_factor: float
+    converged: bool
+    iterations: int
+    residual: float
+    tolerance: float
+    history: list[float]
+    factors: list[float]
+    states: list[np.ndarray]
+    reason: str
+    info: dict[str, object] = field(default_factory=dict)
+    last: NewtonResult | None = None
+
+
+def load_control(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
+                 stepping: LoadStepping, u0: np.ndarray | None = None) -> PathResult:
+    """Newton with adaptive load increments from load factor 0 to 1."""
+    u = np.zeros(asm.n_free) if u0 is None else u0.copy()
+    lam, dlam = 0.0, stepping.initial
+    prev: tuple[np.ndarray, float] | None = None
+    factors, states = [0.0], [u.copy()]
+    history: list[float] = []
+    iterations, cuts = 0, 0
+    last: NewtonResult | None = None
+    while lam < 1.0:
+        target = 1.0 if lam + dlam > 1.0 - 1e-12 else lam + dlam
+        if prev is not None and lam > prev[1]:
+            u_pred = u + (target - lam) / (lam - prev[1]) * (u - prev[0])
+        else:
+            u_pred = u
+        res = newton(asm, target, u_pred, solver, opts)
+        if not res.converged and prev is not None:
+            # the secant predictor can overshoot; retry from the last state
+            res2 = newton(asm, target, u, solver, opts)
+            res.iterations += res2.iterations
+            if res2.converged:
+                res2.iterations = res.iterations
+                res = res2
+        iterations += res.iterations
+        history.extend(res.history)
+        last = res
+        if res.converged:
+            log.info("load factor %.4g: converged in %d iterations (|R| = %.3g)", target,
+                     res.iterations, res.residual)
+            prev = (u, lam)
+            u, lam = res.u, target
+            factors.append(lam)
+            states.append(u.copy())
+            if res.iterations <= stepping.easy_iterations:
+                dlam = min(dlam * stepping.grow, stepping.max_step)
+            continue
+        cuts += 1
+        dlam *= stepping.cut
+        log.info("load factor %.4g: %s; cutting the increment to %.3g", target, res.reason, dlam)
+        if dlam < stepping.min_step:
+            return PathResult(u, lam, False, iterations, res.residual, res.tolerance, history,
+                              factors, states,
+                              f"load increment fell below min_step={stepping.min_step:g} at load "
+                              f"factor {lam:.6g} (last failure: {res.reason})",
+                              {"cuts": cuts}, last)
+    assert last is not None
+    return PathResult(u, lam, True, iterations, last.residual, last.tolerance, history, factors,
+                      states, "converged", {"cuts": cuts}, last)
+
+
+def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
+               options: ArcLength) -> PathResult:
+    """Crisfield's cylindrical arc-length method from load factor 0 to 1.
+
+    The path is followed through limit points (where the load factor turns
+    back); on crossing load factor 1 a load-controlled Newton lands on it
+    exactly. Limit points met on the way are reported in ``info``.
+    """
+    n = asm.n_free
+    u, lam = np.zeros(n), 0.0
+    factors, states = [0.0], [u.copy()]
+    history: list[float] = []
+    iterations = 0
+    du_prev: np.ndarray | None = None
+    dl: float | None = None
+    dl0 = 0.0
+    limit_points: list[float] = []
+    dlam_prev = 1.0
+    for _step in range(options.max_steps):
+        st = asm.state(asm.full_positions(u))
+        f_ref = asm.free_vector(asm.external(st, 1.0))
+        try:
+            fac = solver.factorize(asm.tangent(st, lam))
+        except SingularTangentError as exc:
+            return PathResult(u, lam, False, iterations, math.nan, math.nan, history, factors,
+                              states, f"arc length: {exc}")
+        uf = fac.solve(f_ref)
+        if dl is None:
+            dl = options.initial * float(np.linalg.norm(uf))
+            dl0 = dl
+            if dl == 0:
+                return PathResult(u, lam, True, 0, 0.0, 0.0, history, factors + [1.0],
+                                  states + [u.copy()], "no load")
+        sign = 1.0 if du_prev is None else math.copysign(1.0, float(uf @ du_prev))
+        dlam = sign * dl / float(np.linalg.norm(uf))
+        du = dlam * uf
+        ok = False
+        f_norm = float(np.linalg.norm(f_ref))
+        tol = opts.atol
+        it = 0
+        for it in range(1, opts.max_iter + 1):
+            st_t = asm.state(asm.full_positions(u + du))
+            r = asm.residual(st_t, lam + dlam)
+            norm = float(np.linalg.norm(r))
+            history.append(norm)
+            if not np.isfinite(norm):
+                break
+            tol = opts.atol + opts.rtol * abs(lam + dlam) * f_norm
+            if norm <= tol:
+                ok = True
+                break
+            try:
+                fac = solver.factorize(asm.tangent(st_t, lam + dlam))
+            except SingularTangentError:
+                break
+            f_t = asm.free_vector(asm.external(st_t, 1.0))
+            sol = fac.solve(np.column_stack([-r, f_t]))
+            a, b = sol[:, 0], sol[:, 1]
+            w = du + a
+            qa, qb, qc = b @ b, 2.0 * (b @ w), w @ w - dl * dl
+            disc = qb * qb - 4 * qa * qc
+            if disc < 0:
+                break
+            roots = ((-qb + math.sqrt(disc)) / (2 * qa), (-qb - math.sqrt(disc)) / (2 * qa))
+            dlam_i = max(roots, key=lambda g: float((w + g * b) @ du))
+            du = w + dlam_i * b
+            dlam += dlam_i
+        iterations += it
+        if not ok:
+            dl *= 0.5
+            log.info("arc length: increment failed, arc length cut to %.3g", dl)
+            if dl < options.min_length_ratio * dl0:
+                return PathResult(u, lam, False, iterations, norm, tol, history, factors, states,
+                                  f"arc length fell below {options.min_length_ratio:g} of its "
+                                  f"first value at load factor {lam:.6g}")
+            continue
+        new_lam = lam + dlam
+        if dlam * dlam_prev < 0:
+            limit_points.append(lam)
+            log.info("arc length: limit point near load factor %.6g", lam)
+        dlam_prev = dlam
+        if new_lam >= 1.0 and lam < 1.0:
+            t = (1.0 - lam) / dlam
+            res = newton(asm, 1.0, u + t * du, solver, opts)
+            iterations += res.iterations
+            history.extend(res.history)
+            if res.converged:
+                factors.append(1.0)
+                states.append(res.u.copy())
+                return PathResult(res.u, 1.0, True, iterations, res.residual, res.tolerance,
+                                  history, factors, states, "converged",
+                                  {"limit_points": limit_points, "arc_length_steps": _step + 1},
+                                  res)
+            dl *= 0.5
+            continue
+        u, lam, du_prev = u + du, new_lam, du
+        factors.append(lam)
+        states.append(u.copy())
+        log.info("arc length: load factor %.6g in %d iterations", lam, it)
+        dl *= min(2.0, max(0.25, math.sqrt(options.target_iterations / max(it, 1))))
+        if lam < -1.0:
+            break
+    lam_max = max(factors)
+    return PathResult(
+        u, lam, False, iterations, math.nan, math.nan, history, factors, states,
+        f"load factor 1 not reached in {options.max_steps} arc-length steps (largest load factor "
+        f"on the path {lam_max:.6g}; limit points near {limit_points}): the full load may lie "
+        "beyond the structure's limit load", {"limit_points": limit_points})
+

@@ -1,0 +1,46 @@
+"""Exceptions and warnings raised by rodlaw.lattice."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+
+__all__ = ["ConvergenceError", "LatticeWarning"]
+
+
+class LatticeWarning(UserWarning):
+    """A warning that rodlaw.lattice raises on purpose (assert it with ``pytest.warns``)."""
+
+
+class ConvergenceError(RuntimeError):
+    """A static solve that did not reach equilibrium.
+
+    Attributes
+    ----------
+    positions : ndarray of shape (n_nodes, 3)
+        The last state reached (the last converged load increment, or the
+        last iterate if no increment converged).
+    load_factor : float
+        The load factor of ``positions`` (1.0 is the full load).
+    residual : float
+        Euclidean norm of the out-of-balance force at the last iterate.
+    partial : Equilibrium or None
+        The partial result (``converged = False``), for inspection or saving.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        positions: np.ndarray | None = None,
+        load_factor: float = 0.0,
+        residual: float = float("nan"),
+        partial: Any = None,
+    ) -> None:
+        super().__init__(message)
+        self.positions = positions
+        self.load_factor = load_factor
+        self.residual = residual
+        self.partial = partial

@@ -1,0 +1,180 @@
+"""Newton-Raphson at a fixed load factor, with a backtracking line search.
+
+The loop is the textbook one, kept short and visible::
+
+    r, K = R(u), dR/du(u)
+    solve K du = -r
+    u += alpha du      (alpha halved while |R(u + alpha du)| does not decrease)
+
+The line search is the energy one of nonlinear finite elements (Crisfield):
+along the Newton direction ``du`` it looks for a zero of the directional
+derivative of the potential, ``g(alpha) = du . R(u + alpha du)``, accepting
+``alpha = 1`` when ``|g(1)| <= eta |g(0)|``. (A line search on ``|R|`` fails on
+slender lattices: the stiff stretching modes dominate the norm long before the
+soft bending mode has converged.) Where ``g(0) >= 0`` (an indefinite or
+unsymmetric tangent: no potential to descend) only non-finite steps are cut.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .assembly import Assembler, SpringState
+from .linsolve import Factorization, LinearSolver, SingularTangentError
+
+__all__ = ["NewtonOptions", "NewtonResult", "newton"]
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """Accuracy and robustness knobs of the Newton iteration.
+
+    Parameters
+    ----------
+    rtol : float
+        Converged when ``|R| <= atol + rtol * |f_ext|`` (Euclidean norms over
+        free dofs; ``f_ext`` at the target load).
+    atol : float
+        Absolute force tolerance (lattice force units).
+    max_iter : int
+        Iterations allowed per load increment before it is cut.
+    line_search : bool
+        Energy line search along the Newton direction.
+    max_backtracks : int
+        Line-search evaluations allowed per iteration.
+    eta : float
+        Line-search tolerance on the directional derivative, in (0, 1).
+    divergence : float
+        An increment is abandoned when the residual exceeds this multiple of
+        its starting value.
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-14
+    max_iter: int = 30
+    line_search: bool = True
+    max_backtracks: int = 8
+    eta: float = 0.5
+    divergence: float = 1e6
+
+    def __post_init__(self) -> None:
+        for name in ("rtol", "atol"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if self.rtol == 0 and self.atol == 0:
+            raise ValueError("rtol and atol cannot both be 0 (the tolerance would be unreachable)")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
+
+
+@dataclass
+class NewtonResult:
+    u: np.ndarray
+    state: SpringState
+    converged: bool
+    iterations: int
+    residual: float
+    tolerance: float
+    history: list[float] = field(default_factory=list)
+    reason: str = ""
+    factorization: Factorization | None = None
+
+
+def tolerance(asm: Assembler, st: SpringState, lam: float, opts: NewtonOptions) -> float:
+    f_ext = asm.free_vector(asm.external(st, lam))
+    return opts.atol + opts.rtol * float(np.linalg.norm(f_ext))
+
+
+def newton(
+    asm: Assembler,
+    lam: float,
+    u0: np.ndarray,
+    solver: LinearSolver,
+    opts: NewtonOptions,
+    tol: float | None = None,
+) -> NewtonResult:
+    """Solve ``R(u, lam) = 0`` from ``u0``.
+
+    Returns a result with ``converged`` False (and a ``reason``) rather than
+    raising, so that the load stepping can cut the increment.
+    """
+    u = u0.copy()
+    st = asm.state(asm.full_positions(u))
+    r = asm.residual(st, lam)
+    norm = float(np.linalg.norm(r))
+    if tol is None:
+        tol = tolerance(asm, st, lam, opts)
+    history = [norm]
+    start = norm
+    fac: Factorization | None = None
+    for it in range(1, opts.max_iter + 1):
+        if norm <= tol:
+            return NewtonResult(u, st, True, it - 1, norm, tol, history, "converged", fac)
+        try:
+            fac = solver.factorize(asm.tangent(st, lam))
+        except SingularTangentError as exc:
+            return NewtonResult(u, st, False, it - 1, norm, tol, history, str(exc), None)
+        du = -fac.solve(r)
+        if not np.all(np.isfinite(du)):
+            return NewtonResult(u, st, False, it, norm, tol, history, "non-finite Newton step")
+        alpha, st_try, r_try = _line_search(asm, lam, u, du, r, opts)
+        u_try = u + alpha * du
+        n_try = float(np.linalg.norm(r_try))
+        if not np.isfinite(n_try):
+            return NewtonResult(u, st, False, it, norm, tol, history, "non-finite residual")
+        u, st, r, norm = u_try, st_try, r_try, n_try
+        history.append(norm)
+        if norm > opts.divergence * max(start, tol):
+            return NewtonResult(u, st, False, it, norm, tol, history, "diverged")
+    converged = norm <= tol
+    reason = "converged" if converged else f"not converged in {opts.max_iter} iterations"
+    return NewtonResult(u, st, converged, opts.max_iter, norm, tol, history, reason, fac)
+
+
+def _line_search(asm: Assembler, lam: float, u: np.ndarray, du: np.ndarray, r: np.ndarray,
+                 opts: NewtonOptions) -> tuple[float, SpringState, np.ndarray]:
+    """Step length along ``du`` (see the module docstring); returns (alpha, state, residual)."""
+
+    def at(alpha: float) -> tuple[SpringState, np.ndarray]:
+        st = asm.state(asm.full_positions(u + alpha * du))
+        return st, asm.residual(st, lam)
+
+    st1, r1 = at(1.0)
+    if not opts.line_search:
+        return 1.0, st1, r1
+    alpha = 1.0
+    for _ in range(opts.max_backtracks):  # non-finite states (inverted springs): halve
+        if np.all(np.isfinite(r1)):
+            break
+        alpha *= 0.5
+        st1, r1 = at(alpha)
+    g0 = float(du @ r)
+    g1 = float(du @ r1)
+    if g0 >= 0 or g1 <= 0 or abs(g1) <= opts.eta * abs(g0):
+        return alpha, st1, r1
+    # a minimum of the potential lies in (0, alpha): Illinois regula falsi on g
+    a_lo, g_lo, a_hi, g_hi = 0.0, g0, alpha, g1
+    best = (alpha, st1, r1)
+    side = 0
+    for _ in range(opts.max_backtracks):
+        a = a_hi - g_hi * (a_hi - a_lo) / (g_hi - g_lo)
+        a = min(max(a, a_lo + 0.05 * (a_hi - a_lo)), a_hi - 0.05 * (a_hi - a_lo))
+        st_a, r_a = at(a)
+        g = float(du @ r_a)
+        best = (a, st_a, r_a)
+        if not np.isfinite(g) or abs(g) <= opts.eta * abs(g0):
+            break
+        if g > 0:
+            a_hi, g_hi = a, g
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
+        else:
+            a_lo, g_lo = a, g
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
+    return best

@@ -1,0 +1,124 @@
+"""Dynamic relaxation: equilibrium as the rest state of damped pseudo-dynamics.
+
+An independent second method (no tangent solve, only internal forces). The
+fictitious nodal masses follow Underwood's Gershgorin bound so that the
+explicit central-difference step ``dt = 1`` is stable:
+
+    m_i = safety * dt^2 / 4 * sum_j |K_ij|,
+
+refreshed as the geometric stiffness changes. With kinetic damping the
+velocities are zeroed whenever the kinetic energy passes a peak; with viscous
+damping they decay by ``1 - c`` per step.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from .assembly import Assembler
+
+__all__ = ["RelaxationOptions", "RelaxationResult", "dynamic_relaxation"]
+
+log = logging.getLogger("rodlaw.lattice")
+
+
+@dataclass(frozen=True)
+class RelaxationOptions:
+    """Knobs of dynamic relaxation.
+
+    Parameters
+    ----------
+    rtol, atol : float
+        Converged when ``|R| <= atol + rtol * |f_ext|``.
+    max_iter : int
+        Pseudo-time steps allowed.
+    damping : {"kinetic", "viscous"}
+    viscosity : float
+        Velocity decay per step for viscous damping, in (0, 1).
+    mass_safety : float
+        Factor >= 1 on the Gershgorin mass (larger is more robust, slower).
+    mass_refresh : int
+        Steps between mass updates.
+    """
+
+    rtol: float = 1e-8
+    atol: float = 1e-14
+    max_iter: int = 500_000
+    damping: str = "kinetic"
+    viscosity: float = 0.01
+    mass_safety: float = 2.0
+    mass_refresh: int = 500
+
+    def __post_init__(self) -> None:
+        if self.damping not in ("kinetic", "viscous"):
+            raise ValueError(f"damping must be 'kinetic' or 'viscous', got {self.damping!r}")
+        if not 0 < self.viscosity < 1:
+            raise ValueError(f"viscosity must lie in (0, 1), got {self.viscosity!r}")
+        if not self.mass_safety >= 1:
+            raise ValueError(f"mass_safety must be >= 1, got {self.mass_safety!r}")
+
+
+@dataclass
+class RelaxationResult:
+    u: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+    tolerance: float
+    history: list[float]
+    reason: str
+
+
+def _masses(asm: Assembler, u: np.ndarray, lam: float, safety: float) -> np.ndarray:
+    st = asm.state(asm.full_positions(u))
+    k = asm.tangent(st, lam).csr
+    rows = np.asarray(abs(k).sum(axis=1)).ravel()
+    return safety * 0.25 * np.maximum(rows, 1e-300)
+
+
+def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0,
+                       u0: np.ndarray | None = None) -> RelaxationResult:
+    """Relax to equilibrium at load factor ``lam`` (dt = 1, lattice time units)."""
+    u = np.zeros(asm.n_free) if u0 is None else u0.copy()
+    v = np.zeros_like(u)
+    st = asm.state(asm.full_positions(u))
+    f_ext = asm.free_vector(asm.external(st, lam))
+    tol = opts.atol + opts.rtol * float(np.linalg.norm(f_ext))
+    m = _masses(asm, u, lam, opts.mass_safety)
+    r = asm.residual(st, lam)
+    norm = float(np.linalg.norm(r))
+    history = [norm]
+    ke_prev = 0.0
+    for it in range(1, opts.max_iter + 1):
+        if norm <= tol:
+            return RelaxationResult(u, True, it - 1, norm, tol, history, "converged")
+        if it % opts.mass_refresh == 0:
+            m = _masses(asm, u, lam, opts.mass_safety)
+        v_new = v - r / m
+        if opts.damping == "viscous":
+            v_new *= 1.0 - opts.viscosity
+        ke = 0.5 * float(np.sum(m * v_new * v_new))
+        if opts.damping == "kinetic" and ke < ke_prev:
+            # kinetic-energy peak passed: stop and restart from rest
+            v = np.zeros_like(u)
+            ke_prev = 0.0
+            continue
+        ke_prev = ke
+        v = v_new
+        u = u + v
+        st = asm.state(asm.full_positions(u))
+        r = asm.residual(st, lam)
+        norm = float(np.linalg.norm(r))
+        if not np.isfinite(norm):
+            return RelaxationResult(u, False, it, norm, tol, history,
+                                    "dynamic relaxation blew up (raise mass_safety)")
+        if it % 1000 == 0:
+            history.append(norm)
+            log.debug("relaxation step %d: |R| = %.3g", it, norm)
+    history.append(norm)
+    return RelaxationResult(u, False, opts.max_iter, norm, tol, history,
+                            f"not converged in {opts.max_iter} relaxation steps "
+                            f"(|R| = {norm:.3g} > {tol:.3g}); raise max_iter or use Newton")

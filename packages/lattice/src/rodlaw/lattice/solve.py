@@ -1,0 +1,154 @@
+"""``solve_static``: large-deformation static equilibrium of a lattice."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import numpy as np
+
+from .assembly import Assembler
+from .continuation import ArcLength, LoadStepping, arc_length, load_control
+from .equilibrium import Equilibrium
+from .errors import ConvergenceError
+from .geometry import Lattice
+from .linsolve import LinearSolver, is_positive_definite, resolve_solver
+from .loads import LoadModel, NodalLoad, TipLoad
+from .newton import NewtonOptions
+from .relaxation import RelaxationOptions, dynamic_relaxation
+
+__all__ = ["METHODS", "solve_static"]
+
+log = logging.getLogger("rodlaw.lattice")
+
+#: Solution methods of :func:`solve_static`.
+METHODS = ("newton", "arc-length", "relaxation")
+
+
+def solve_static(
+    lattice: Lattice,
+    load: TipLoad | NodalLoad | Iterable[TipLoad | NodalLoad],
+    *,
+    method: str = "newton",
+    rtol: float | None = None,
+    atol: float = 1e-14,
+    max_iter: int = 30,
+    load_steps: int | str | LoadStepping = "auto",
+    solver: str | LinearSolver | Callable[..., np.ndarray] = "banded",
+    line_search: bool = True,
+    ordering: str = "auto",
+    arc: ArcLength | None = None,
+    relaxation: RelaxationOptions | None = None,
+    check_stability: bool = True,
+    raise_on_failure: bool = True,
+) -> Equilibrium:
+    """Solve the lattice for static equilibrium under a load (large deformations).
+
+    Parameters
+    ----------
+    lattice : Lattice
+    load : TipLoad, NodalLoad or a list of them
+        Applied at load factor 1.
+    method : {"newton", "arc-length", "relaxation"}
+        ``newton``: Newton-Raphson with the exact tangent and adaptive load
+        steps. ``arc-length``: Riks/Crisfield continuation, follows limit
+        points. ``relaxation``: dynamic relaxation (independent check; slow
+        for slender lattices).
+    rtol : float, optional
+        Relative force tolerance: converged when ``|R| <= atol + rtol |f_ext|``
+        (default 1e-10, 1e-8 for relaxation).
+    atol : float
+        Absolute force tolerance.
+    max_iter : int
+        Newton iterations per load increment.
+    load_steps : "auto", int or LoadStepping
+        ``auto`` tries the full load first and cuts/grows increments as
+        convergence requires; an int gives that many equal increments.
+    solver : "banded", "superlu", a LinearSolver or a callable f(A, b) -> x
+        Sparse linear solver of the Newton steps.
+    line_search : bool
+        Backtracking on the residual norm.
+    ordering : {"auto", "natural", "rcm"}
+        Numbering of the free dofs (band width).
+    arc : ArcLength, optional
+        Options of the arc-length method.
+    relaxation : RelaxationOptions, optional
+        Options of dynamic relaxation (``rtol``/``atol`` above override theirs).
+    check_stability : bool
+        For conservative loads, test the converged tangent for positive
+        definiteness (one band Cholesky).
+    raise_on_failure : bool
+        Raise :class:`ConvergenceError` (carrying the partial result) when the
+        solve fails; otherwise return it with ``converged = False``.
+
+    Returns
+    -------
+    Equilibrium
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
+    t0 = time.perf_counter()
+    loads = LoadModel(lattice, load)
+    lin = resolve_solver(solver)
+    asm = Assembler(lattice, loads, ordering=ordering)
+    if rtol is None:
+        rtol = 1e-8 if method == "relaxation" else 1e-10
+    opts = NewtonOptions(rtol=rtol, atol=atol, max_iter=max_iter, line_search=line_search)
+    if isinstance(load_steps, LoadStepping):
+        stepping = load_steps
+    elif load_steps == "auto":
+        stepping = LoadStepping()
+    elif isinstance(load_steps, str):
+        raise ValueError(f"load_steps must be 'auto' or an integer >= 1, got {load_steps!r}")
+    else:
+        stepping = LoadStepping.fixed(load_steps)
+    info: dict[str, Any] = {"rtol": rtol, "atol": atol, "n_free_dof": asm.n_free,
+                            "half_bandwidth": asm.kd}
+
+    if method == "relaxation":
+        ropts = relaxation or RelaxationOptions()
+        ropts = RelaxationOptions(**{**ropts.__dict__, "rtol": rtol, "atol": atol})
+        rr = dynamic_relaxation(asm, ropts)
+        u, lam_reached = rr.u, (1.0 if rr.converged else 0.0)
+        converged, iterations, residual, tol = rr.converged, rr.iterations, rr.residual, rr.tolerance
+        history, factors, states, reason = rr.history, [0.0, lam_reached], [np.zeros_like(u), u], \
+            rr.reason
+        info["damping"] = ropts.damping
+    else:
+        pr = (arc_length(asm, lin, opts, arc or ArcLength()) if method == "arc-length"
+              else load_control(asm, lin, opts, stepping))
+        u, lam_reached, converged = pr.u, pr.load_factor, pr.converged
+        iterations, residual, tol, history = pr.iterations, pr.residual, pr.tolerance, pr.history
+        factors, states, reason = pr.factors, pr.states, pr.reason
+        info.update(pr.info)
+
+    positions = asm.full_positions(u)
+    stable: bool | None = None
+    if converged and check_stability and loads.conservative:
+        stable = is_positive_definite(asm.tangent(asm.state(positions), 1.0))
+    seconds = time.perf_counter() - t0
+    eq = Equilibrium(
+        lattice=lattice, loads=loads.loads, positions=positions, load_factor=float(lam_reached),
+        converged=bool(converged), stable=stable, iterations=int(iterations),
+        residual=float(residual), tolerance=float(tol),
+        residual_history=np.asarray(history, dtype=float),
+        path_factors=np.asarray(factors, dtype=float),
+        path_positions=np.stack([asm.full_positions(s) for s in states]),
+        method=method, solver=getattr(lin, "name", type(lin).__name__), seconds=seconds,
+        info={**info, "reason": reason},
+    )
+    if converged:
+        log.info("equilibrium in %d iterations, %d load steps, %.3g s (|R| = %.3g)", iterations,
+                 eq.load_steps, seconds, residual)
+        if stable is False:
+            log.warning("the equilibrium is unstable (tangent not positive definite)")
+    elif raise_on_failure:
+        raise ConvergenceError(
+            f"static solve did not converge: {reason}. Last state at load factor "
+            f"{lam_reached:.6g}, residual {residual:.3g}. Try load_steps=<more>, "
+            "method='arc-length' (past limit points), or a larger max_iter.",
+            positions=positions, load_factor=float(lam_reached), residual=float(residual),
+            partial=eq)
+    return eq
