@@ -28,6 +28,7 @@ import logging
 import os
 import tempfile
 import time
+from importlib import metadata
 from typing import Any
 
 import numpy as np
@@ -82,8 +83,6 @@ def opensees_version() -> str:
         The version string of the ``openseespy`` distribution, for example
         ``"3.7.1.2"``, or ``"unknown"`` when its metadata cannot be read.
     """
-    from importlib import metadata
-
     try:
         return metadata.version("openseespy")
     except metadata.PackageNotFoundError:
@@ -124,9 +123,7 @@ def build_lattice(
             f"need cells >= 1 and a section of at least 2x2 nodes, got cells={cells}, "
             f"section={section}"
         )
-    i, j, k = np.meshgrid(
-        np.arange(cells + 1), np.arange(ny), np.arange(nz), indexing="ij"
-    )
+    i, j, k = np.meshgrid(np.arange(cells + 1), np.arange(ny), np.arange(nz), indexing="ij")
     positions = np.column_stack(
         [
             i.ravel() * spacing,
@@ -144,9 +141,7 @@ def build_lattice(
         for b in range(a + 1, 8)
         if int(np.abs(corners[a] - corners[b]).sum()) in (1, 2)
     ]
-    ci, cj, ck = np.meshgrid(
-        np.arange(cells), np.arange(ny - 1), np.arange(nz - 1), indexing="ij"
-    )
+    ci, cj, ck = np.meshgrid(np.arange(cells), np.arange(ny - 1), np.arange(nz - 1), indexing="ij")
     origin = np.column_stack([ci.ravel(), cj.ravel(), ck.ravel()])
 
     def index(ijk: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -308,18 +303,17 @@ def solve_opensees(
         for tag in range(1, n_layer + 1):
             ops.fix(tag, 1, 1, 1)
 
-        # One Elastic material per distinct rest length, E = k * l0 (A = 1).
+        # One Elastic material per distinct rest length (edge, face diagonal)
+        # with E = k * l0 and A = 1, so that E A / l0 = k exactly.
         l0 = np.linalg.norm(positions[springs[:, 1]] - positions[springs[:, 0]], axis=1)
-        l0_keys = np.round(l0 / spacing, 12)
-        materials: dict[float, int] = {}
-        for key in np.unique(l0_keys):
-            mat_tag = len(materials) + 1
-            ops.uniaxialMaterial("Elastic", mat_tag, float(stiffness * key * spacing))
-            materials[float(key)] = mat_tag
-        for tag, ((a, b), key) in enumerate(zip(springs, l0_keys, strict=True), start=1):
-            ops.element(
-                "corotTruss", tag, int(a) + 1, int(b) + 1, 1.0, materials[float(key)]
-            )
+        kinds, first, kind = np.unique(
+            np.round(l0 / spacing, 6), return_index=True, return_inverse=True
+        )
+        for mat_tag, rest in enumerate(l0[first], start=1):
+            ops.uniaxialMaterial("Elastic", mat_tag, float(stiffness * rest))
+        for tag, ((a, b), mat) in enumerate(zip(springs, kind, strict=True), start=1):
+            ops.element("corotTruss", tag, int(a) + 1, int(b) + 1, 1.0, int(mat) + 1)
+        logger.debug("%d spring kinds, rest lengths %s", kinds.size, l0[first])
 
         ops.timeSeries("Linear", 1)
         ops.pattern("Plain", 1, 1)
@@ -362,9 +356,7 @@ def solve_opensees(
     loads[-n_layer:] = f / n_layer
     fixed = np.zeros(n_nodes, dtype=bool)
     fixed[:n_layer] = True
-    residual = equilibrium_residual(
-        positions, springs, displacements, loads, fixed, stiffness
-    )
+    residual = equilibrium_residual(positions, springs, displacements, loads, fixed, stiffness)
     tip = displacements[-n_layer:].mean(axis=0)
     logger.debug(
         "OpenSees lattice %d cells %dx%d, F=%s: tip=%s in %.3f s, iterations %s",

@@ -70,13 +70,18 @@ class Tangent:
         self.load_block = load_block
         self.symmetric = load_block is None
 
+    @cached_property
+    def _kb_signed(self) -> np.ndarray:
+        flat = self._kb.reshape(-1)
+        return np.concatenate([flat, -flat])
+
     def lower_band(self) -> np.ndarray:
         """Lower band of the symmetric spring part, Fortran-ordered shape (kd + 1, n).
 
         A fresh array on every call (factorizations may overwrite it).
         """
         asm = self._asm
-        vals = self._kb.reshape(-1)[asm.band_src] * asm.band_sign
+        vals = self._kb_signed[asm.band_src]
         flat = np.bincount(asm.band_target, weights=vals, minlength=(self.kd + 1) * self.n)
         return flat.reshape(self.n, self.kd + 1).T
 
@@ -102,9 +107,13 @@ class Tangent:
     def csr(self) -> sp.csr_matrix:
         """The tangent as a CSR matrix (for general sparse solvers and products)."""
         asm = self._asm
-        vals = self._kb.reshape(-1)[asm.full_src] * asm.full_sign
-        mat = sp.coo_matrix((vals, (asm.full_rows, asm.full_cols)), shape=(self.n, self.n))
-        mat = mat.tocsr()
+        vals = self._kb_signed[asm.band_src]
+        rows, cols = asm._lower_rows, asm._lower_cols
+        strict = rows != cols
+        mat = sp.coo_matrix(
+            (np.concatenate([vals, vals[strict]]),
+             (np.concatenate([rows, cols[strict]]), np.concatenate([cols, rows[strict]]))),
+            shape=(self.n, self.n)).tocsr()
         if self.load_block is not None:
             dofs = asm.tip_dofs
             keep = dofs >= 0
@@ -142,7 +151,7 @@ class Assembler:
         self._k = lattice.stiffness
         self._l0 = lattice.rest_length
         tip = load.tip
-        node_order = self._node_order(ordering, n, a, b, tip)
+        node_order = self._node_order(ordering, n, a, b, tip, lattice.layers is not None)
         free = ~lattice.fixed
         dof = np.full((n, 3), -1, dtype=np.int64)
         ordered_free = free[node_order]
@@ -169,41 +178,43 @@ class Assembler:
         if tip.size:
             td = self.tip_dofs[self.tip_dofs >= 0]
             kd = int(td.max() - td.min()) if td.size else 0
-        band_src, band_target, band_sign = [], [], []
-        full_src, full_rows, full_cols, full_sign = [], [], [], []
+        band_src, band_rows, band_cols, band_sign = [], [], [], []
         for p, q, sign in blocks:
             rows = np.broadcast_to(p[:, :, None], (m, 3, 3))
             cols = np.broadcast_to(q[:, None, :], (m, 3, 3))
-            ok = (rows >= 0) & (cols >= 0)
-            r, c, s = rows[ok], cols[ok], src_base[ok]
+            low = (cols >= 0) & (rows >= cols)  # rows >= cols >= 0: lower triangle, free
+            r, c = rows[low], cols[low]
             if r.size:
-                kd = max(kd, int(np.max(np.abs(r - c))))
-            full_src.append(s)
-            full_rows.append(r)
-            full_cols.append(c)
-            full_sign.append(np.full(r.size, sign))
-            low = r >= c
-            band_src.append(s[low])
-            band_target.append((r[low], c[low]))
-            band_sign.append(np.full(int(low.sum()), sign))
+                kd = max(kd, int(np.max(r - c)))
+            band_src.append(src_base[low])
+            band_rows.append(r)
+            band_cols.append(c)
+            band_sign.append(np.full(r.size, sign < 0))
         self.kd = kd
-        rows = np.concatenate([t[0] for t in band_target])
-        cols = np.concatenate([t[1] for t in band_target])
-        target = cols * (kd + 1) + (rows - cols)  # Fortran layout of (kd+1, n)
-        order = np.argsort(target, kind="stable")
+        rows = np.concatenate(band_rows)
+        cols = np.concatenate(band_cols)
+        # Fortran layout of the (kd + 1, n) lower band; sorted for a cache-friendly scatter
+        target = cols * (kd + 1) + (rows - cols)
+        order = np.argsort(target)
         self.band_target = target[order]
-        self.band_src = np.concatenate(band_src)[order]
-        self.band_sign = np.concatenate(band_sign)[order]
-        self.full_src = np.concatenate(full_src)
-        self.full_rows = np.concatenate(full_rows)
-        self.full_cols = np.concatenate(full_cols)
-        self.full_sign = np.concatenate(full_sign)
+        # index into the spring blocks followed by their negatives (no sign multiply)
+        self.band_src = (np.concatenate(band_src) + np.concatenate(band_sign) * (9 * m))[order]
+        self._lower_rows = rows[order]
+        self._lower_cols = cols[order]
+        extent = float(np.max(np.abs(lattice.nodes))) + float(np.max(self._l0))
+        eps = float(np.finfo(float).eps)
+        #: displacement below which a correction is lost in the positions' round-off
+        self.position_roundoff = 8.0 * eps * extent
+        #: estimated force noise of one residual evaluation (positions carry an
+        #: error ~ eps * extent, which each spring turns into k * eps * extent)
+        self.roundoff_floor = eps * np.sqrt(self.n_free) * float(np.max(self._k)) * extent
 
     @staticmethod
     def _node_order(ordering: str, n: int, a: np.ndarray, b: np.ndarray,
-                    tip: np.ndarray) -> np.ndarray:
+                    tip: np.ndarray, self_layers: bool) -> np.ndarray:
+        # a cantilever numbered layer by layer already has the narrowest band
         natural = np.arange(n)
-        if ordering == "natural":
+        if ordering == "natural" or (ordering == "auto" and self_layers):
             return natural
         graph = sp.coo_matrix((np.ones(a.size), (a, b)), shape=(n, n))
         graph = (graph + graph.T).tocsr()

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -123,13 +123,18 @@ def load_control(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
         else:
             u_pred = u
         res = newton(asm, target, u_pred, solver, opts)
-        if not res.converged and prev is not None:
-            # the secant predictor can overshoot; retry from the last state
-            res2 = newton(asm, target, u, solver, opts)
-            res.iterations += res2.iterations
-            if res2.converged:
-                res2.iterations = res.iterations
-                res = res2
+        retries = []
+        if prev is not None:  # the secant predictor can overshoot: retry from the last state
+            retries.append((u, opts))
+        if opts.line_search == "auto":  # then with the energy line search
+            retries.append((u, replace(opts, line_search=True)))
+        for start, retry_opts in retries:
+            if res.converged:
+                break
+            res2 = newton(asm, target, start, solver, retry_opts)
+            res2.iterations += res.iterations
+            res2.history = res.history + res2.history
+            res = res2
         iterations += res.iterations
         history.extend(res.history)
         last = res
@@ -204,7 +209,7 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
             history.append(norm)
             if not np.isfinite(norm):
                 break
-            tol = opts.atol + opts.rtol * abs(lam + dlam) * f_norm
+            tol = max(opts.atol + opts.rtol * abs(lam + dlam) * f_norm, asm.roundoff_floor)
             if norm <= tol:
                 ok = True
                 break

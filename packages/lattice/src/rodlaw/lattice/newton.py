@@ -35,13 +35,20 @@ class NewtonOptions:
     ----------
     rtol : float
         Converged when ``|R| <= atol + rtol * |f_ext|`` (Euclidean norms over
-        free dofs; ``f_ext`` at the target load).
+        free dofs; ``f_ext`` at the target load), or when the Newton correction
+        falls below the round-off of the positions (``8 eps max|x|``). The
+        force tolerance is never below the residual's own round-off floor
+        (see :func:`tolerance`); the result reports the tolerance applied.
     atol : float
         Absolute force tolerance (lattice force units).
     max_iter : int
         Iterations allowed per load increment before it is cut.
-    line_search : bool
-        Energy line search along the Newton direction.
+    line_search : bool or "auto"
+        Energy line search along the Newton direction. ``auto`` takes full
+        Newton steps (fastest on slender lattices, where a full step may raise
+        the residual a thousandfold and still converge quadratically) and lets
+        the load stepping retry a failed increment with the line search before
+        cutting it.
     max_backtracks : int
         Line-search evaluations allowed per iteration.
     eta : float
@@ -54,7 +61,7 @@ class NewtonOptions:
     rtol: float = 1e-10
     atol: float = 1e-14
     max_iter: int = 30
-    line_search: bool = True
+    line_search: bool | str = "auto"
     max_backtracks: int = 8
     eta: float = 0.5
     divergence: float = 1e6
@@ -66,6 +73,8 @@ class NewtonOptions:
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
         if self.rtol == 0 and self.atol == 0:
             raise ValueError("rtol and atol cannot both be 0 (the tolerance would be unreachable)")
+        if self.line_search not in (True, False, "auto"):
+            raise ValueError(f"line_search must be True, False or 'auto', got {self.line_search!r}")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
 
@@ -81,11 +90,18 @@ class NewtonResult:
     history: list[float] = field(default_factory=list)
     reason: str = ""
     factorization: Factorization | None = None
+    last_step: float = float("inf")  # max |du| of the last correction
 
 
 def tolerance(asm: Assembler, st: SpringState, lam: float, opts: NewtonOptions) -> float:
+    """Force tolerance ``atol + rtol |f_ext|``, not below the residual's round-off floor.
+
+    The floor is the force noise of one residual evaluation: positions carry an
+    absolute error of about ``eps * extent``, which each spring turns into a
+    force error ``k eps extent``; over the free dofs, ``eps sqrt(n) max(k) extent``.
+    """
     f_ext = asm.free_vector(asm.external(st, lam))
-    return opts.atol + opts.rtol * float(np.linalg.norm(f_ext))
+    return max(opts.atol + opts.rtol * float(np.linalg.norm(f_ext)), asm.roundoff_floor)
 
 
 def newton(
@@ -110,9 +126,11 @@ def newton(
     history = [norm]
     start = norm
     fac: Factorization | None = None
+    last_step = float("inf")
     for it in range(1, opts.max_iter + 1):
         if norm <= tol:
-            return NewtonResult(u, st, True, it - 1, norm, tol, history, "converged", fac)
+            return NewtonResult(u, st, True, it - 1, norm, tol, history, "converged", fac,
+                                last_step)
         try:
             fac = solver.factorize(asm.tangent(st, lam))
         except SingularTangentError as exc:
@@ -120,18 +138,30 @@ def newton(
         du = -fac.solve(r)
         if not np.all(np.isfinite(du)):
             return NewtonResult(u, st, False, it, norm, tol, history, "non-finite Newton step")
+        if float(np.max(np.abs(du))) <= asm.position_roundoff:
+            # the correction is below the precision of the positions: nothing is left to gain
+            u = u + du
+            st = asm.state(asm.full_positions(u))
+            r = asm.residual(st, lam)
+            norm = float(np.linalg.norm(r))
+            history.append(norm)
+            return NewtonResult(u, st, True, it, norm, max(tol, norm), history,
+                                "converged (correction at round-off)", fac,
+                                float(np.max(np.abs(du))))
         alpha, st_try, r_try = _line_search(asm, lam, u, du, r, opts)
         u_try = u + alpha * du
         n_try = float(np.linalg.norm(r_try))
         if not np.isfinite(n_try):
             return NewtonResult(u, st, False, it, norm, tol, history, "non-finite residual")
         u, st, r, norm = u_try, st_try, r_try, n_try
+        last_step = alpha * float(np.max(np.abs(du)))
         history.append(norm)
         if norm > opts.divergence * max(start, tol):
             return NewtonResult(u, st, False, it, norm, tol, history, "diverged")
     converged = norm <= tol
     reason = "converged" if converged else f"not converged in {opts.max_iter} iterations"
-    return NewtonResult(u, st, converged, opts.max_iter, norm, tol, history, reason, fac)
+    return NewtonResult(u, st, converged, opts.max_iter, norm, tol, history, reason, fac,
+                        last_step)
 
 
 def _line_search(asm: Assembler, lam: float, u: np.ndarray, du: np.ndarray, r: np.ndarray,
@@ -143,7 +173,7 @@ def _line_search(asm: Assembler, lam: float, u: np.ndarray, du: np.ndarray, r: n
         return st, asm.residual(st, lam)
 
     st1, r1 = at(1.0)
-    if not opts.line_search:
+    if opts.line_search is not True:
         return 1.0, st1, r1
     alpha = 1.0
     for _ in range(opts.max_backtracks):  # non-finite states (inverted springs): halve

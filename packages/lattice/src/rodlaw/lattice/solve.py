@@ -37,7 +37,7 @@ def solve_static(
     max_iter: int = 30,
     load_steps: int | str | LoadStepping = "auto",
     solver: str | LinearSolver | Callable[..., np.ndarray] = "banded",
-    line_search: bool = True,
+    line_search: bool | str = "auto",
     ordering: str = "auto",
     arc: ArcLength | None = None,
     relaxation: RelaxationOptions | None = None,
@@ -68,8 +68,9 @@ def solve_static(
         convergence requires; an int gives that many equal increments.
     solver : "banded", "superlu", a LinearSolver or a callable f(A, b) -> x
         Sparse linear solver of the Newton steps.
-    line_search : bool
-        Backtracking on the residual norm.
+    line_search : bool or "auto"
+        Energy line search along Newton steps; ``auto`` uses it only to retry
+        an increment that failed with full steps.
     ordering : {"auto", "natural", "rcm"}
         Numbering of the free dofs (band width).
     arc : ArcLength, optional
@@ -78,7 +79,9 @@ def solve_static(
         Options of dynamic relaxation (``rtol``/``atol`` above override theirs).
     check_stability : bool
         For conservative loads, test the converged tangent for positive
-        definiteness (one band Cholesky).
+        definiteness: the last Newton factorization tells when the final
+        correction was negligible (below 1e-8 of the lattice's extent),
+        otherwise one more band Cholesky does.
     raise_on_failure : bool
         Raise :class:`ConvergenceError` (carrying the partial result) when the
         solve fails; otherwise return it with ``converged = False``.
@@ -127,7 +130,14 @@ def solve_static(
     positions = asm.full_positions(u)
     stable: bool | None = None
     if converged and check_stability and loads.conservative:
-        stable = is_positive_definite(asm.tangent(asm.state(positions), 1.0))
+        last = None if method == "relaxation" else pr.last
+        fac = None if last is None else last.factorization
+        if (fac is not None and fac.positive_definite is not None
+                and last.last_step <= 1e-8 * (1.0 + float(np.max(np.abs(lattice.nodes))))):
+            # the last Newton factorization is of the converged state to within round-off
+            stable = bool(fac.positive_definite)
+        else:
+            stable = is_positive_definite(asm.tangent(asm.state(positions), 1.0))
     seconds = time.perf_counter() - t0
     eq = Equilibrium(
         lattice=lattice, loads=loads.loads, positions=positions, load_factor=float(lam_reached),
