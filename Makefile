@@ -1,0 +1,40 @@
+# rodlaw: the two commands of the README's Quick start.
+#   make run   - create/refresh .venv and run the main job
+#   make test  - create/refresh .venv and run the whole test suite
+#                (lint, the monorepo suite, each package alone in a clean venv)
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+UV     := $(VENV)/bin/uv
+PACKAGES := lattice rod estimators viz study
+
+.PHONY: run test env peers lint suite isolated bench clean
+
+run: env
+	$(VENV)/bin/rodlaw lattice --cells 30 --section 2x2 --force 0,0.004,0
+
+test: env peers lint suite isolated
+
+$(UV):
+	bash scripts/bootstrap.sh "$(PYTHON)" "$(VENV)"
+
+env: $(UV)
+	$(UV) pip install --python $(PY) --quiet $(foreach p,$(PACKAGES),-e packages/$(p)) --group dev
+
+peers: env
+	bash scripts/install-peers.sh "$(VENV)"
+
+lint: env
+	$(VENV)/bin/ruff check .
+
+suite: env
+	$(PY) -m pytest
+
+isolated: env
+	$(PY) scripts/check_isolated.py $(PACKAGES)
+
+bench: env
+	$(PY) benchmarks/bench_lattice.py
+
+clean:
+	rm -rf $(VENV) .cache

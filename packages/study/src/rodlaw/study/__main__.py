@@ -1,0 +1,7 @@
+"""``python -m rodlaw.study`` is the ``rodlaw`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,258 @@
+"""The ``rodlaw`` command.
+
+Every command takes ``--json``: stdout then holds exactly one JSON object;
+logs and progress go to stderr. Exit codes: 0 success, 1 bad input (the
+message names the parameter and its valid range), 2 a solve that did not
+converge (the JSON still prints, with ``converged: false``).
+
+Implemented so far: ``rodlaw lattice``. The other commands of DESIGN.md
+(study, rod, estimate, estimators, render, bench) arrive with their packages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import re
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn, TextIO
+
+import numpy as np
+
+__all__ = ["main"]
+
+log = logging.getLogger("rodlaw")
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2
+
+# options whose value is a comma-separated vector that may start with '-'
+_VECTOR_OPTIONS = ("--force", "--moment")
+_NUMBER_LIST = re.compile(r"^-?[0-9.]")
+
+
+class BadInput(Exception):
+    """A command-line value outside its valid range (exit code 1)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise BadInput(f"{self.prog}: {message}")
+
+
+def _join_negative_vectors(argv: Sequence[str]) -> list[str]:
+    """Let ``--force -0.001,0.003,0`` mean ``--force=-0.001,0.003,0``."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok in _VECTOR_OPTIONS and i + 1 < len(argv) and _NUMBER_LIST.match(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
+def _vector(name: str) -> Callable[[str], list[float]]:
+    def parse(text: str) -> list[float]:
+        parts = [p for p in re.split(r"[,\s]+", text.strip()) if p]
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{name} must be three numbers x,y,z (e.g. 0,0.004,0), got {text!r}") from None
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise argparse.ArgumentTypeError(
+                f"{name} must be three finite numbers x,y,z (e.g. 0,0.004,0), got {text!r}")
+        return values
+    return parse
+
+
+def _section(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX*,]\s*(\d+)\s*", text)
+    if not m:
+        raise argparse.ArgumentTypeError(
+            f"section must be NYxNZ with integers >= 2 (e.g. 2x2), got {text!r}")
+    ny, nz = int(m.group(1)), int(m.group(2))
+    if ny < 2 or nz < 2:
+        raise argparse.ArgumentTypeError(
+            f"section must be NYxNZ with integers >= 2 (e.g. 2x2), got {text!r}")
+    return ny, nz
+
+
+def _int_at_least(name: str, minimum: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{name} must be an integer >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer >= {minimum}, got {value}")
+        return value
+    return parse
+
+
+def _positive(name: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number > 0, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
+        return value
+    return parse
+
+
+def _load_steps(text: str) -> int | str:
+    if text == "auto":
+        return "auto"
+    return _int_at_least("--load-steps", 1)(text)
+
+
+def _emit(obj: dict[str, Any], as_json: bool, out: TextIO, lines: list[str]) -> None:
+    if as_json:
+        out.write(json.dumps(obj, default=_jsonable) + "\n")
+    else:
+        out.write("\n".join(lines) + "\n")
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+
+
+# ---------------------------------------------------------------------- lattice
+def _add_lattice(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "lattice", help="solve one lattice cantilever under a tip load",
+        description="Solve a spring-lattice cantilever (clamped at x = 0) under a tip wrench.")
+    p.add_argument("--cells", type=_int_at_least("--cells", 1), default=30,
+                   help="cubes along the rod (default 30)")
+    p.add_argument("--section", type=_section, default=(2, 2),
+                   help="nodes across y and z as NYxNZ (default 2x2)")
+    p.add_argument("--spacing", type=_positive("--spacing"), default=1.0,
+                   help="cube edge length (default 1)")
+    p.add_argument("--stiffness", type=_positive("--stiffness"), default=1.0,
+                   help="spring constant of every spring (default 1)")
+    p.add_argument("--force", type=_vector("--force"), required=True,
+                   help="tip force FX,FY,FZ (global components unless --follower)")
+    p.add_argument("--moment", type=_vector("--moment"), default=[0.0, 0.0, 0.0],
+                   help="tip moment MX,MY,MZ about the tip-face centroid (default 0,0,0)")
+    p.add_argument("--follower", action="store_true",
+                   help="loads keep their components in the tip frame (default: dead)")
+    p.add_argument("--method", choices=("newton", "arc-length", "relaxation"), default="newton")
+    p.add_argument("--solver", choices=("banded", "superlu"), default="banded")
+    p.add_argument("--rtol", type=_positive("--rtol"), default=None,
+                   help="relative force tolerance (default 1e-10)")
+    p.add_argument("--max-iter", type=_int_at_least("--max-iter", 1), default=30,
+                   help="Newton iterations per load increment (default 30)")
+    p.add_argument("--load-steps", type=_load_steps, default="auto",
+                   help="'auto' (default: as few as convergence needs) or a number of equal steps")
+    p.add_argument("--save", metavar="FILE.npz", default=None,
+                   help="write the equilibrium to FILE.npz (whole or not at all)")
+    p.set_defaults(run=_run_lattice)
+
+
+def _run_lattice(args: argparse.Namespace, out: TextIO) -> int:
+    from rodlaw.lattice import Lattice, TipLoad, solve_static
+
+    if args.save is not None and not str(args.save).endswith(".npz"):
+        raise BadInput(f"--save must name a .npz file, got {args.save!r}")
+    lattice = Lattice.cantilever(cells=args.cells, section=args.section, spacing=args.spacing,
+                                 stiffness=args.stiffness)
+    load = TipLoad(force=args.force, moment=args.moment, follower=args.follower)
+    log.info("solving %r under force %s, moment %s (%s)", lattice, args.force, args.moment,
+             "follower" if args.follower else "dead")
+    eq = solve_static(lattice, load, method=args.method, solver=args.solver, rtol=args.rtol,
+                      max_iter=args.max_iter, load_steps=args.load_steps,
+                      raise_on_failure=False)
+    summary = eq.summary()
+    summary["lattice"] = lattice.describe()
+    summary["load"] = load.to_dict()
+    if args.save is not None:
+        summary["saved"] = str(eq.save(args.save))
+    tip = eq.tip_displacement
+    lines = [
+        f"lattice      {lattice!r}",
+        f"load         force {args.force}, moment {args.moment}, "
+        f"{'follower' if args.follower else 'dead'}",
+        f"converged    {eq.converged} (load factor {eq.load_factor:.6g}, "
+        f"|R| = {eq.residual:.3g}, tolerance {eq.tolerance:.3g})",
+        f"stable       {'not assessed' if eq.stable is None else eq.stable}",
+        f"tip          displacement ({tip[0]:.8g}, {tip[1]:.8g}, {tip[2]:.8g})",
+        f"effort       {eq.iterations} iterations, {eq.load_steps} load steps, "
+        f"{eq.seconds:.3g} s ({eq.method}, {eq.solver})",
+    ]
+    if args.save is not None:
+        lines.append(f"saved        {summary['saved']}")
+    if not eq.converged:
+        lines.append(f"reason       {eq.info.get('reason')}")
+    _emit(summary, args.json, out, lines)
+    return EXIT_OK if eq.converged else EXIT_NOT_CONVERGED
+
+
+# ---------------------------------------------------------------------- main
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="rodlaw", description=__doc__.split("\n\n")[0] if __doc__ else None)
+    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--json", action="store_true",
+                        help="print exactly one JSON object on stdout")
+    common.add_argument("-v", "--verbose", action="count", default=0,
+                        help="log progress to stderr (-vv for debug)")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    sub._parser_class = _Parser  # type: ignore[attr-defined]
+    orig = sub.add_parser
+
+    def add_parser(name: str, **kw: Any) -> argparse.ArgumentParser:
+        return orig(name, parents=[common], **kw)
+
+    sub.add_parser = add_parser  # type: ignore[method-assign]
+    _add_lattice(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    out = sys.stdout if out is None else out
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(_join_negative_vectors(argv))
+    except BadInput as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.version:
+        from importlib.metadata import version
+
+        out.write(f"rodlaw-study {version('rodlaw-study')}\n")
+        return EXIT_OK
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return EXIT_BAD_INPUT
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(name)s: %(message)s"))
+    root = logging.getLogger("rodlaw")
+    root.addHandler(handler)
+    root.setLevel(level)
+    try:
+        return int(args.run(args, out))
+    except (BadInput, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    finally:
+        root.removeHandler(handler)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
