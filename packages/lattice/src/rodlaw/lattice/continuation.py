@@ -193,8 +193,8 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
             dl = options.initial * float(np.linalg.norm(uf))
             dl0 = dl
             if dl == 0:
-                return PathResult(u, lam, True, 0, 0.0, 0.0, history, factors + [1.0],
-                                  states + [u.copy()], "no load")
+                return PathResult(u, lam, True, 0, 0.0, 0.0, history, [*factors, 1.0],
+                                  [*states, u.copy()], "no load")
         sign = 1.0 if du_prev is None else math.copysign(1.0, float(uf @ du_prev))
         dlam = sign * dl / float(np.linalg.norm(uf))
         du = dlam * uf
@@ -202,7 +202,8 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
         f_norm = float(np.linalg.norm(f_ref))
         tol = opts.atol
         it = 0
-        for it in range(1, opts.max_iter + 1):
+        while it < opts.max_iter:
+            it += 1
             st_t = asm.state(asm.full_positions(u + du))
             r = asm.residual(st_t, lam + dlam)
             norm = float(np.linalg.norm(r))

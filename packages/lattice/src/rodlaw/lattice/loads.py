@@ -205,7 +205,8 @@ class LoadModel:
                 else:
                     constant[tip] += item.force / tip.size
             elif isinstance(item, NodalLoad):
-                if item.nodes.size and (item.nodes.min() < 0 or item.nodes.max() >= lattice.n_nodes):
+                nodes = item.nodes
+                if nodes.size and (nodes.min() < 0 or nodes.max() >= lattice.n_nodes):
                     raise ValueError(f"NodalLoad nodes must lie in 0..{lattice.n_nodes - 1}")
                 np.add.at(constant, item.nodes, item.forces)
             else:

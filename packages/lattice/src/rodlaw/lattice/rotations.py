@@ -41,7 +41,7 @@ def best_fit_rotation(current: np.ndarray, reference: np.ndarray) -> tuple[np.nd
     r = current - current.mean(axis=-2, keepdims=True)
     p = reference - reference.mean(axis=-2, keepdims=True)
     h = np.einsum("...ia,...ib->...ab", r, p)
-    u, sigma, vt = np.linalg.svd(h)
+    u, _, vt = np.linalg.svd(h)
     d = np.sign(np.linalg.det(u @ vt))
     d = np.where(d == 0, 1.0, d)
     u = u.copy()
@@ -71,7 +71,7 @@ def rotation_vector(rot: np.ndarray) -> np.ndarray:
     if np.any(near_pi):
         sym = 0.5 * (rot[near_pi] + np.swapaxes(rot[near_pi], -1, -2)) - (
             cos[near_pi][..., None, None] * np.eye(3))
-        w, v = np.linalg.eigh(sym)
+        _, v = np.linalg.eigh(sym)
         axis = v[..., :, -1]
         sign = np.sign(np.einsum("...i,...i->...", axis, axial[near_pi]))
         sign = np.where(sign == 0, 1.0, sign)

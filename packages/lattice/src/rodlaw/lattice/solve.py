@@ -115,9 +115,10 @@ def solve_static(
         ropts = RelaxationOptions(**{**ropts.__dict__, "rtol": rtol, "atol": atol})
         rr = dynamic_relaxation(asm, ropts)
         u, lam_reached = rr.u, (1.0 if rr.converged else 0.0)
-        converged, iterations, residual, tol = rr.converged, rr.iterations, rr.residual, rr.tolerance
-        history, factors, states, reason = rr.history, [0.0, lam_reached], [np.zeros_like(u), u], \
-            rr.reason
+        converged, iterations, residual, tol = (rr.converged, rr.iterations, rr.residual,
+                                                rr.tolerance)
+        history, reason = rr.history, rr.reason
+        factors, states = [0.0, lam_reached], [np.zeros_like(u), u]
         info["damping"] = ropts.damping
     else:
         pr = (arc_length(asm, lin, opts, arc or ArcLength()) if method == "arc-length"
