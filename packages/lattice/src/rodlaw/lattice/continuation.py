@@ -40,6 +40,11 @@ class LoadStepping:
         Factors applied after an easy increment / a failed one.
     easy_iterations : int
         An increment converged in at most this many iterations is "easy".
+    guard_stability : bool
+        Treat an increment that lands on an unstable state (tangent not
+        positive definite) after a stable one as failed and cut it, so that
+        the stable branch is followed where one exists (conservative loads).
+        Once the increment cannot be cut further the unstable state is kept.
     """
 
     initial: float = 1.0
@@ -48,6 +53,7 @@ class LoadStepping:
     grow: float = 2.0
     cut: float = 0.5
     easy_iterations: int = 6
+    guard_stability: bool = False
 
     def __post_init__(self) -> None:
         if not 0 < self.min_step <= self.initial <= self.max_step <= 1.0:
@@ -116,6 +122,7 @@ def load_control(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
     history: list[float] = []
     iterations, cuts = 0, 0
     last: NewtonResult | None = None
+    stable_so_far = True
     while lam < 1.0:
         target = 1.0 if lam + dlam > 1.0 - 1e-12 else lam + dlam
         if prev is not None and lam > prev[1]:
@@ -138,9 +145,15 @@ def load_control(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
         iterations += res.iterations
         history.extend(res.history)
         last = res
+        pd = None if res.factorization is None else res.factorization.positive_definite
+        if (res.converged and stepping.guard_stability and pd is False and stable_so_far
+                and dlam * stepping.cut >= stepping.min_step):
+            res.converged = False
+            res.reason = "the increment jumped to an unstable state"
         if res.converged:
             log.info("load factor %.4g: converged in %d iterations (|R| = %.3g)", target,
                      res.iterations, res.residual)
+            stable_so_far = pd is not False
             prev = (u, lam)
             u, lam = res.u, target
             factors.append(lam)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -12,7 +13,7 @@ import numpy as np
 from .assembly import Assembler
 from .continuation import ArcLength, LoadStepping, arc_length, load_control
 from .equilibrium import Equilibrium
-from .errors import ConvergenceError
+from .errors import ConvergenceError, LatticeWarning
 from .geometry import Lattice
 from .linsolve import LinearSolver, is_positive_definite, resolve_solver
 from .loads import LoadModel, NodalLoad, TipLoad
@@ -129,16 +130,35 @@ def solve_static(
         info.update(pr.info)
 
     positions = asm.full_positions(u)
-    stable: bool | None = None
-    if converged and check_stability and loads.conservative:
-        last = None if method == "relaxation" else pr.last
-        fac = None if last is None else last.factorization
-        if (fac is not None and fac.positive_definite is not None
-                and last.last_step <= 1e-8 * (1.0 + float(np.max(np.abs(lattice.nodes))))):
-            # the last Newton factorization is of the converged state to within round-off
-            stable = bool(fac.positive_definite)
-        else:
-            stable = is_positive_definite(asm.tangent(asm.state(positions), 1.0))
+    stable = _stability(asm, lattice, loads, method, converged, check_stability, locals().get("pr"),
+                        positions)
+    if (stable is False and method == "newton" and not isinstance(load_steps, LoadStepping)
+            and load_steps == "auto"):
+        # one big increment can land on an unstable branch where a stable one exists:
+        # follow the load path in small increments that refuse to jump to instability
+        log.info("the equilibrium found is unstable; following the load path with a "
+                 "stability guard")
+        guarded = LoadStepping(initial=0.05, max_step=0.05, guard_stability=True)
+        pr2 = load_control(asm, lin, opts, guarded)
+        if pr2.converged:
+            pos2 = asm.full_positions(pr2.u)
+            stable2 = _stability(asm, lattice, loads, method, True, True, pr2, pos2)
+            if stable2:
+                pr, positions, stable = pr2, pos2, stable2
+                u, lam_reached, converged = pr.u, pr.load_factor, pr.converged
+                iterations += pr.iterations
+                residual, tol, history = pr.residual, pr.tolerance, pr.history
+                factors, states, reason = pr.factors, pr.states, pr.reason
+                info.update(pr.info)
+                info["recovered"] = ("one increment landed on an unstable state; the load path "
+                                     "followed in guarded increments reached a stable one")
+    if stable is False:
+        warnings.warn(
+            "the equilibrium found is unstable (tangent stiffness not positive definite): the "
+            "structure would leave this state under any disturbance (e.g. past a buckling "
+            "load). A stable state may exist on another branch: add a small imperfection to "
+            "the load, or follow the path with load_steps=N or method='arc-length'.",
+            LatticeWarning, stacklevel=2)
     seconds = time.perf_counter() - t0
     eq = Equilibrium(
         lattice=lattice, loads=loads.loads, positions=positions, load_factor=float(lam_reached),
@@ -153,8 +173,6 @@ def solve_static(
     if converged:
         log.info("equilibrium in %d iterations, %d load steps, %.3g s (|R| = %.3g)", iterations,
                  eq.load_steps, seconds, residual)
-        if stable is False:
-            log.warning("the equilibrium is unstable (tangent not positive definite)")
     elif raise_on_failure:
         raise ConvergenceError(
             f"static solve did not converge: {reason}. Last state at load factor "
@@ -163,3 +181,17 @@ def solve_static(
             positions=positions, load_factor=float(lam_reached), residual=float(residual),
             partial=eq)
     return eq
+
+
+def _stability(asm: Assembler, lattice: Lattice, loads: LoadModel, method: str, converged: bool,
+               check: bool, pr: Any, positions: np.ndarray) -> bool | None:
+    """Positive definiteness of the converged tangent (None: not assessed)."""
+    if not (converged and check and loads.conservative):
+        return None
+    last = None if (method == "relaxation" or pr is None) else pr.last
+    fac = None if last is None else last.factorization
+    if (fac is not None and fac.positive_definite is not None
+            and last.last_step <= 1e-8 * (1.0 + float(np.max(np.abs(lattice.nodes))))):
+        # the last Newton factorization is of the converged state to within round-off
+        return bool(fac.positive_definite)
+    return is_positive_definite(asm.tangent(asm.state(positions), 1.0))

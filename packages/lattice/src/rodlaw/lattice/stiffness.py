@@ -85,7 +85,7 @@ def stiffness_references(
     theta = float(np.linalg.norm(rotation_vector(eq.section_frames().rotations[-1])))
     return {
         "EI_interior": ei_interior,
-        "EI_tip_deflection": m * length**2 / (2.0 * delta),
+        "EI_tip_deflection": float(m * length**2 / (2.0 * delta)),
         "EI_tip_rotation": m * length / theta,
         "moment": m,
         "interior_spread": float(np.max(np.abs(ratio / ei_interior - 1.0))),
