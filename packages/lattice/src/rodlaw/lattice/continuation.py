@@ -66,9 +66,9 @@ class LoadStepping:
     @classmethod
     def fixed(cls, steps: int) -> LoadStepping:
         """``steps`` equal increments (still cut if one fails)."""
-        if not (isinstance(steps, int) and steps >= 1):
+        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
             raise ValueError(f"load_steps must be 'auto' or an integer >= 1, got {steps!r}")
-        h = 1.0 / steps
+        h = 1.0 / int(steps)
         return cls(initial=h, max_step=h, grow=1.0, min_step=min(1e-4, h))
 
 
@@ -94,6 +94,16 @@ class ArcLength:
     max_steps: int = 500
     target_iterations: int = 5
     min_length_ratio: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.initial) and self.initial > 0):
+            raise ValueError(f"initial must be a load-factor increment > 0, got {self.initial!r}")
+        for name in ("max_steps", "target_iterations"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if not 0 < self.min_length_ratio < 1:
+            raise ValueError(f"min_length_ratio must lie in (0, 1), got {self.min_length_ratio!r}")
 
 
 @dataclass

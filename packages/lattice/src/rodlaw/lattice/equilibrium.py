@@ -210,10 +210,16 @@ class Equilibrium:
         law : SpringLaw, optional
             Needed only when the result was made with a custom spring law.
         """
-        with np.load(Path(path), allow_pickle=False) as data:
+        try:
+            data = np.load(Path(path), allow_pickle=False)
+        except (ValueError, OSError) as exc:
+            raise ValueError(f"{path} is not a rodlaw lattice result ({exc})") from exc
+        if not hasattr(data, "files"):
+            raise ValueError(f"{path} is not a rodlaw lattice result (a bare array, not .npz)")
+        with data:
             try:
                 meta = json.loads(str(data["meta"]))
-            except KeyError:
+            except (KeyError, ValueError):
                 raise ValueError(f"{path} is not a rodlaw lattice result (no metadata)") from None
             if meta.get("format") != _FORMAT:
                 raise ValueError(f"{path}: unknown format {meta.get('format')!r}")

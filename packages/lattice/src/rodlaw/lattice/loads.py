@@ -28,7 +28,12 @@ from .rotations import best_fit_rotation, skew
 __all__ = ["NodalLoad", "TipLoad", "tip_wrench_forces"]
 
 
-@dataclass(frozen=True)
+def _same(a: object, b: object) -> bool:
+    return type(a) is type(b) and all(
+        np.array_equal(getattr(a, f), getattr(b, f)) for f in a.__dataclass_fields__)  # type: ignore[attr-defined]
+
+
+@dataclass(frozen=True, eq=False)
 class TipLoad:
     """A wrench at the free end of a cantilever.
 
@@ -54,6 +59,11 @@ class TipLoad:
             raise ValueError(f"follower must be True or False, got {self.follower!r}")
         object.__setattr__(self, "follower", bool(self.follower))
 
+    def __eq__(self, other: object) -> bool:
+        return _same(self, other)
+
+    __hash__ = None  # type: ignore[assignment]
+
     @property
     def configuration_dependent(self) -> bool:
         """True when the nodal forces change with the deformation (load stiffness != 0)."""
@@ -64,7 +74,7 @@ class TipLoad:
                 "follower": self.follower}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NodalLoad:
     """Dead forces on given nodes.
 
@@ -81,7 +91,9 @@ class NodalLoad:
 
     def __post_init__(self) -> None:
         nodes = np.atleast_1d(np.asarray(self.nodes, dtype=np.int64))
-        forces = np.asarray(self.forces, dtype=float).reshape(-1, 3)
+        forces = np.asarray(self.forces, dtype=float)
+        if forces.ndim == 1 and forces.size == 3 * nodes.size:  # flat (fx, fy, fz, fx, ...)
+            forces = forces.reshape(nodes.size, 3)
         if nodes.ndim != 1 or forces.shape != (nodes.size, 3):
             raise ValueError(
                 f"NodalLoad needs forces of shape ({nodes.size}, 3) for {nodes.size} nodes, "
@@ -92,6 +104,11 @@ class NodalLoad:
         object.__setattr__(self, "forces", forces)
 
     configuration_dependent = False
+
+    def __eq__(self, other: object) -> bool:
+        return _same(self, other)
+
+    __hash__ = None  # type: ignore[assignment]
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "nodal", "nodes": self.nodes.tolist(), "forces": self.forces.tolist()}

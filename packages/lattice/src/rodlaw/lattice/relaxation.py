@@ -59,6 +59,10 @@ class RelaxationOptions:
             raise ValueError(f"viscosity must lie in (0, 1), got {self.viscosity!r}")
         if not self.mass_safety >= 1:
             raise ValueError(f"mass_safety must be >= 1, got {self.mass_safety!r}")
+        for name in ("max_iter", "mass_refresh"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
 
 
 @dataclass
