@@ -16,6 +16,9 @@ def assert_same(a: Equilibrium, b: Equilibrium) -> None:
     for name in ("nodes", "springs", "stiffness", "fixed", "family", "cell", "layers",
                  "rest_length"):
         x, y = getattr(a.lattice, name), getattr(b.lattice, name)
+        if x is None or y is None:
+            assert x is None and y is None, name
+            continue
         assert x.dtype == y.dtype, name
         np.testing.assert_array_equal(x, y, err_msg=name)
     assert a.lattice.spacing == b.lattice.spacing
@@ -54,6 +57,18 @@ def test_round_trip_mixed_loads_cubic_law_arc_length(tmp_path: Path) -> None:
     back = Equilibrium.load(eq.save(tmp_path / "sub" / "dir" / "mixed.npz"))
     assert_same(eq, back)
     assert back.lattice.law == CubicSpring(beta=0.3)
+
+
+def test_round_trip_general_network(tmp_path: Path) -> None:
+    """A two-bar truss (no layers, no families) solved by arc-length past its limit point."""
+    lat = Lattice(nodes=[[-1, 0, 0], [1, 0, 0], [0, 0.2, 0]], springs=[[0, 2], [1, 2]],
+                  stiffness=[1.0, 1.0], fixed=[[True] * 3, [True] * 3, [True, False, True]])
+    eq = solve_static(lat, NodalLoad(nodes=[2], forces=[[0, -0.0045, 0]]), method="arc-length")
+    assert eq.converged and eq.info["limit_points"]
+    back = Equilibrium.load(eq.save(str(tmp_path / "truss.npz")))  # a str path works too
+    assert back.lattice.layers is None and back.lattice.section is None
+    assert_same(eq, back)
+    assert back.summary() == eq.summary()
 
 
 def test_round_trip_partial_result(tmp_path: Path) -> None:

@@ -56,12 +56,13 @@ def test_rodlaw_solution_balances_in_peer_residual(peer) -> None:
 
 @pytest.mark.peer
 def test_live_opensees_small_case(peer) -> None:
-    pytest.importorskip("openseespy")
+    pytest.importorskip("openseespy", exc_type=ImportError)  # absent, or broken on import
     if not peer.available():  # installed, but its shared libraries (libblas3...) are missing
         pytest.skip("openseespy is installed but does not import")
     case = {"cells": 6, "section": (3, 2), "force": (0.001, 0.02, -0.01)}
     out = peer.solve_opensees(case["cells"], case["section"], case["force"], steps=10)
     eq = rodlaw_solve(case)
+    # every node, not only the tip: both converged to ~1e-14, so 1e-9 of the tip is generous
     np.testing.assert_allclose(eq.displacements, out["displacements"], rtol=0,
                                atol=1e-9 * np.linalg.norm(out["tip_displacement"]))
     err = (np.linalg.norm(eq.tip_displacement - out["tip_displacement"])

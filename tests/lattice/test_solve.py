@@ -188,15 +188,18 @@ def test_linear_solvers_agree(paper_lattice: Lattice, load: TipLoad) -> None:
 def test_fixed_load_steps_agree_with_auto(paper_lattice: Lattice, case1: Equilibrium) -> None:
     eq = solve_static(paper_lattice, CASE1, load_steps=5)
     assert eq.converged and eq.load_steps == 5
+    # equal increments of 0.2 summed: round-off only
     np.testing.assert_allclose(eq.path_factors, np.linspace(0, 1, 6), rtol=0, atol=1e-12)
     # both at rtol 1e-10 on the same equilibrium: ~1e-12 relative
     assert rel(eq.positions, case1.positions) <= 1e-10
-    # every intermediate state is an equilibrium of its own load factor (same tolerance rule)
+    # every intermediate state is an equilibrium of its own load factor, to the solver's rule
+    # max(atol + rtol |f_ext(lam)|, round-off floor); |f_ext| = 0.002 over the free dofs and
+    # the floor eps sqrt(n_free) k extent is ~1.3e-13 here (2e-13 allowed)
     applied = np.zeros((paper_lattice.n_nodes, 3))
     for lam, x in zip(eq.path_factors, eq.path_positions, strict=True):
         applied[paper_lattice.tip_nodes] = lam * CASE1.force / 4
         partial = dataclasses.replace(eq, positions=x)
-        assert out_of_balance(partial, applied) <= 1e-14 + 1e-10 * lam * 0.002 + 1e-13
+        assert out_of_balance(partial, applied) <= max(1e-14 + 1e-10 * lam * 0.002, 2e-13)
 
 
 def test_arc_length_agrees_with_newton(paper_lattice: Lattice, case1: Equilibrium) -> None:
@@ -250,7 +253,8 @@ def test_follower_force_differs_from_dead(paper_lattice: Lattice, case1: Equilib
     eq = solve_static(paper_lattice, TipLoad(force=CASE1.force, follower=True))
     # a follower shear stays normal to the tip: it bends more than the dead one (large effect)
     assert eq.tip_displacement[0] < case1.tip_displacement[0] - 1.0
-    # the applied force is the tip-frame force rotated by the tip frame
+    # the applied force is the tip-frame force rotated by the tip frame (equilibrium at rtol
+    # 1e-10 of |F| = 0.004 at the last cut: 1e-10 absolute is ~2e-8 of |F|, far above it)
     rot = eq.section_frames().rotations[-1]
     res = eq.section_resultants()
     np.testing.assert_allclose(res.force[-1], rot @ CASE1.force, rtol=0, atol=1e-10)
@@ -272,7 +276,7 @@ def test_below_buckling_straight_and_stable(paper_lattice: Lattice) -> None:
     # pure axial compression: the centerline does not move sideways (round-off; the nodes do
     # move sideways symmetrically, as the section widens under compression)
     _, c = eq.centerline()
-    assert np.max(np.abs(c[:, 1:])) <= 1e-12
+    assert np.max(np.abs(c[:, 1:])) <= 1e-12  # symmetric problem: round-off of O(1) numbers
 
 
 def test_compressed_past_buckling_straight_is_unstable(paper_lattice: Lattice) -> None:
@@ -321,6 +325,27 @@ def test_imperfect_column_buckles_to_stable_bent_state() -> None:
     assert newton.converged and newton.stable is True
     # same equilibrium at rtol 1e-10
     assert rel(newton.positions, eq.positions) <= 1e-8
+
+
+@pytest.mark.parametrize("ratio", [1.5, 3.0])
+def test_stable_branch_found_whatever_the_linear_solver(ratio: float) -> None:
+    """The default Newton solve must reach the same (stable, bent) equilibrium with every linear
+    solver: the stability-guarded retry may not depend on the factorization telling definiteness
+    (SuperLU and callables do not)."""
+    import warnings
+
+    lat = Lattice.cantilever(cells=30, section=(2, 3))
+    p = ratio * euler_load(2.0)
+    load = TipLoad(force=(-p, 1e-3 * p, 0.0))
+    ref = solve_static(lat, load, solver="banded")
+    assert ref.converged and ref.stable is True
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        eq = solve_static(lat, load, solver="superlu")
+    assert [str(w.message)[:40] for w in caught] == []
+    assert eq.stable is True
+    # the same equilibrium at rtol 1e-10
+    assert rel(eq.positions, ref.positions) <= 1e-8
 
 
 def test_imperfect_square_column_buckles(paper_lattice: Lattice) -> None:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .assembly import Assembler
-from .linsolve import LinearSolver, SingularTangentError
+from .linsolve import LinearSolver, SingularTangentError, is_positive_definite
 from .newton import NewtonOptions, NewtonResult, newton
 
 __all__ = ["ArcLength", "LoadStepping", "PathResult", "arc_length", "load_control"]
@@ -156,6 +156,9 @@ def load_control(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
         history.extend(res.history)
         last = res
         pd = None if res.factorization is None else res.factorization.positive_definite
+        if res.converged and stepping.guard_stability and pd is None and asm.load.conservative:
+            # the linear solver does not tell (e.g. SuperLU): ask the band Cholesky
+            pd = is_positive_definite(asm.tangent(res.state, target))
         if (res.converged and stepping.guard_stability and pd is False and stable_so_far
                 and dlam * stepping.cut >= stepping.min_step):
             res.converged = False

@@ -115,11 +115,13 @@ def solve_static(
         ropts = relaxation or RelaxationOptions()
         ropts = RelaxationOptions(**{**ropts.__dict__, "rtol": rtol, "atol": atol})
         rr = dynamic_relaxation(asm, ropts)
-        u, lam_reached = rr.u, (1.0 if rr.converged else 0.0)
+        # relaxation iterates at the full load: a failed run's state is still at factor 1
+        u, lam_reached = rr.u, 1.0
         converged, iterations, residual, tol = (rr.converged, rr.iterations, rr.residual,
                                                 rr.tolerance)
         history, reason = rr.history, rr.reason
-        factors, states = [0.0, lam_reached], [np.zeros_like(u), u]
+        factors, states = ([0.0, 1.0], [np.zeros_like(u), u]) if rr.converged else (
+            [0.0], [np.zeros_like(u)])
         info["damping"] = ropts.damping
     else:
         pr = (arc_length(asm, lin, opts, arc or ArcLength()) if method == "arc-length"
@@ -174,10 +176,13 @@ def solve_static(
         log.info("equilibrium in %d iterations, %d load steps, %.3g s (|R| = %.3g)", iterations,
                  eq.load_steps, seconds, residual)
     elif raise_on_failure:
+        hint = ("Fix the supports or springs so that no part of the lattice can move freely."
+                if "mechanism" in reason else
+                "Try load_steps=<more>, method='arc-length' (past limit points), or a larger "
+                "max_iter.")
         raise ConvergenceError(
             f"static solve did not converge: {reason}. Last state at load factor "
-            f"{lam_reached:.6g}, residual {residual:.3g}. Try load_steps=<more>, "
-            "method='arc-length' (past limit points), or a larger max_iter.",
+            f"{lam_reached:.6g}, residual {residual:.3g}. {hint}",
             positions=positions, load_factor=float(lam_reached), residual=float(residual),
             partial=eq)
     return eq
