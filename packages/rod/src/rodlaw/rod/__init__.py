@@ -1,3 +1,23 @@
-"""rodlaw.rod: not implemented yet (an empty shell; see packages/rod/README.md)."""
+"""rodlaw.rod: the static Kirchhoff rod (partial: laws and the planar forward solver so far).
 
-__all__: list[str] = []
+Not implemented yet (issue 3 continues): the 3-D forward solver, the second (BVP/energy)
+formulation, the inverse (``invert_shape``) and ``rodlaw rod``.
+"""
+
+from .laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
+from .planar import PlanarSolution, RodWarning, solve_planar
+from .rod import Rod, RodSolution, solve_forward
+
+__all__ = [
+    "Law",
+    "LinearLaw",
+    "NotInvertibleError",
+    "PlanarSolution",
+    "Rod",
+    "RodSolution",
+    "RodWarning",
+    "TabulatedLaw",
+    "check_law",
+    "solve_forward",
+    "solve_planar",
+]
