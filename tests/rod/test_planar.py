@@ -85,3 +85,15 @@ def test_non_planar_loads_are_refused_until_the_3d_solver_exists() -> None:
 def test_rod_rejects_bad_length(bad: float) -> None:
     with pytest.raises(ValueError, match="length"):
         Rod(bad)
+
+
+@pytest.mark.parametrize("alpha", [0.25, 1.0, 3.0, 10.0])
+def test_shooting_matches_the_closed_form_elastica(alpha: float) -> None:
+    # two independent formulations: shooting from the free end vs elliptic integrals
+    from rodlaw.rod.elastica import elastica_tip
+
+    p = alpha * EI / L**2
+    sol = solve_forward(Rod(L, (LinearLaw(EI), LinearLaw(EI))), force=(0, p, 0), rtol=1e-12,
+                        atol=1e-14)
+    ref = elastica_tip(L, EI, (0.0, p))
+    assert np.allclose(sol.tip_position[:2], ref["tip"], rtol=0, atol=1e-9 * L)
