@@ -38,10 +38,7 @@ class SpringState:
     unit: np.ndarray
     tension: np.ndarray
     dtension: np.ndarray  # dT/dl
-
-    @property
-    def strain(self) -> np.ndarray:
-        return self._strain  # type: ignore[attr-defined,no-any-return]
+    strain: np.ndarray  # l / l0 - 1
 
 
 class Tangent:
@@ -253,9 +250,8 @@ class Assembler:
         stretch = length / self._l0
         tension = self._k * self._l0 * self.lattice.law.tension(stretch)
         dtension = self._k * self.lattice.law.dtension(stretch)
-        st = SpringState(x=x, length=length, unit=unit, tension=tension, dtension=dtension)
-        st._strain = stretch - 1.0  # type: ignore[attr-defined]
-        return st
+        return SpringState(x=x, length=length, unit=unit, tension=tension, dtension=dtension,
+                           strain=stretch - 1.0)
 
     def energy(self, st: SpringState) -> float:
         """Stored elastic energy of the springs."""
@@ -268,12 +264,10 @@ class Assembler:
 
     def residual(self, st: SpringState, lam: float) -> np.ndarray:
         """Out-of-balance force ``f_int - f_ext`` over the free dofs, shape (n_free,)."""
-        te = st.tension[:, None] * st.unit
-        vals = np.concatenate([-te.ravel(), te.ravel()])
-        f_int = np.bincount(self._res_index, weights=vals, minlength=self.n_free + 1)[:-1]
-        return f_int - self.free_vector(self.external(st, lam))
+        return self.internal_force(st) - self.free_vector(self.external(st, lam))
 
     def internal_force(self, st: SpringState) -> np.ndarray:
+        """Spring forces ``dU/du`` over the free dofs, shape (n_free,)."""
         te = st.tension[:, None] * st.unit
         vals = np.concatenate([-te.ravel(), te.ravel()])
         return np.bincount(self._res_index, weights=vals, minlength=self.n_free + 1)[:-1]
