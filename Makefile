@@ -19,8 +19,11 @@ test: env peers lint suite isolated
 $(UV):
 	bash scripts/bootstrap.sh "$(PYTHON)" "$(VENV)"
 
+# Byte-compile at install time (uv does not by default, and with PYTHONDONTWRITEBYTECODE set
+# every cold start would recompile numpy, scipy and scikit-learn: ~2 s of `rodlaw study`).
 env: $(UV)
-	$(UV) pip install --python $(PY) --quiet $(foreach p,$(PACKAGES),-e packages/$(p)) --group dev
+	$(UV) pip install --python $(PY) --quiet --compile-bytecode $(foreach p,$(PACKAGES),-e packages/$(p)) --group dev
+	$(PY) -m compileall -qq -j 0 $(foreach p,$(PACKAGES),packages/$(p)/src)
 
 peers: env
 	bash scripts/install-peers.sh "$(VENV)"

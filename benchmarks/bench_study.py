@@ -11,6 +11,11 @@ Cases (wall time of a fresh ``rodlaw study`` process, median of repeats, spread 
   in its main process (the CLI, rodlaw.lattice, rodlaw.rod, rodlaw.estimators with
   scikit-learn and scipy.stats, scipy.optimize, meshio via rodlaw.viz.export).
 
+The cold start depends on the environment's byte-code caches: ``make env`` compiles them at
+install time (uv does not by default, and where PYTHONDONTWRITEBYTECODE is set every start
+would recompile numpy, scipy and scikit-learn, about 2 s more here). ``bytecode_compiled`` in
+the output says whether they were present.
+
 Also recorded: the in-process step timings and the accuracy numbers of the last run (from its
 metrics.json), and the largest imports of one run by ``python -X importtime``.
 
@@ -74,6 +79,15 @@ def import_profile(out: Path, top: int = 12) -> list[dict[str, Any]]:
     return rows[:top]
 
 
+def bytecode_compiled() -> bool:
+    """Whether the heaviest imports (scipy.stats, scikit-learn, rodlaw) have cached byte code."""
+    code = ("import importlib.util as u, os, sys\n"
+            "names = ['scipy.stats._stats_py', 'sklearn.base', 'rodlaw.study.pipeline']\n"
+            "ok = all(os.path.exists(u.cache_from_source(u.find_spec(n).origin)) for n in names)\n"
+            "sys.exit(0 if ok else 1)")
+    return subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
 def run(repeats: int, folder: Path) -> dict[str, Any]:
     folder.mkdir(parents=True, exist_ok=True)
     base = [str(RODLAW), "study", "paper"]
@@ -104,6 +118,7 @@ def run(repeats: int, folder: Path) -> dict[str, Any]:
                 for name, e in metrics["estimators"].items()}
     return {
         "repeats": repeats, "python": sys.version.split()[0], "cpu_count": os.cpu_count(),
+        "bytecode_compiled": bytecode_compiled(),
         "results": results, "step_timings_last_run": metrics["timings"],
         "charts_helper": metrics.get("charts"), "accuracy": accuracy,
         "best_uniform": metrics["validation"][0]["best_uniform"],
@@ -122,7 +137,9 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     runs = out / "study"
     report = run(repeats, runs)
-    print(f"rodlaw study, paper scene ({report['cpu_count']} CPUs, Python {report['python']})")
+    print(f"rodlaw study, paper scene ({report['cpu_count']} CPUs, Python {report['python']}, "
+          "byte code " + ("compiled)" if report["bytecode_compiled"]
+                          else "NOT compiled: run make env)"))
     print(f"{'case':56s} {'median s':>9s} {'min-max s':>15s} {'target':>7s}")
     for r in report["results"]:
         target = "" if r["target_s"] is None else (

@@ -65,6 +65,7 @@ def test_to_law_is_a_rod_law_matching_the_estimator(fitted):
     assert np.allclose(law.moment(k), fitted.predict(k), rtol=0, atol=1e-15)  # same function
     assert np.allclose(law.stiffness(k), fitted.derivative(k), rtol=0, atol=1e-12)
     assert law.domain == fitted.domain_ == (0.0, KMAX)
+    assert law.breakpoints == law.domain  # the C1 joins with the extension: table nodes
     assert law.monotone
     pickle.loads(pickle.dumps(law))  # a law must survive pickling (dask workers)
 

@@ -78,7 +78,7 @@ def test_round_trip_through_to_dict() -> None:
     again = Scene.from_dict(scene.to_dict())
     assert again == scene
     d = scene.to_dict()
-    assert d["estimators"] == {"use": list(DEFAULT_ESTIMATORS), "odd": True}
+    assert d["estimators"] == {"use": list(DEFAULT_ESTIMATORS), "odd": True, "clamp_cells": 0}
     assert d["measurement"] == {"noise": 0.0, "seed": 0, "frames": False}
 
 

@@ -76,6 +76,8 @@ class FittedLaw:
             raise ValueError(f"n_check must be >= 3, got {n_check}")
         self._evaluate = evaluate
         self.domain = (lo, hi)
+        #: Where the law joins its linear extension (C1 there): nodes of the solvers' tables.
+        self.breakpoints = (lo, hi)
         self.name = name
         self.strict = bool(strict)
         self.warn = bool(warn)

@@ -9,7 +9,8 @@ solve into a pure-float function on the moment range the loads can reach
 * a monotone :class:`TabulatedLaw` uses its own PCHIP inverse, evaluated in pure
   Python (the same piecewise cubic, so exact);
 * any other law is tabulated as a cubic Hermite interpolant of kappa against
-  moment on a uniform *curvature* grid (moments ``law.moment``, slopes
+  moment on a uniform *curvature* grid (uniform between the law's ``breakpoints``,
+  which are nodes) (moments ``law.moment``, slopes
   ``1 / law.stiffness``; ``law.curvature`` is called only for the range ends),
   doubling the grid until a forward check at the cell midpoints,
   ``f(Q(kappa_mid)) = kappa_mid``, meets the tolerance.
@@ -17,11 +18,13 @@ solve into a pure-float function on the moment range the loads can reach
 
 from __future__ import annotations
 
+import math
 import warnings
 from bisect import bisect_right
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -100,17 +103,29 @@ def _tabulated(law: TabulatedLaw) -> ScalarInverse:
     return ScalarInverse(kappa_d, lambda q: kappa_d(q)[0], 0.0, False, len(xs))
 
 
+def _grid(klo: float, khi: float, breakpoints: list[float], n: int) -> np.ndarray:
+    """About ``n`` intervals on [klo, khi], uniform between the breakpoints, which are nodes."""
+    edges = [klo, *sorted(b for b in breakpoints if klo < b < khi), khi]
+    span = khi - klo
+    parts = [np.linspace(a, b, max(1, math.ceil(n * (b - a) / span)) + 1)[:-1]
+             for a, b in pairwise(edges)]
+    return np.concatenate([*parts, [khi]])
+
+
 def _hermite(law: Law, qmax: float, tol: float, max_nodes: int) -> ScalarInverse:
     klo, khi = (float(v) for v in np.asarray(law.curvature(np.array([-qmax, qmax]))))
+    breakpoints = [float(b) for b in getattr(law, "breakpoints", ()) if np.isfinite(b)]
     n = 32
     while True:
-        k = np.linspace(klo, khi, 2 * n + 1)
+        kn = _grid(klo, khi, breakpoints, n)
+        k = np.empty(2 * kn.size - 1)
+        k[::2], k[1::2] = kn, 0.5 * (kn[:-1] + kn[1:])
         q = np.asarray(law.moment(k), dtype=float)
         dk = 1.0 / np.asarray(law.stiffness(k), dtype=float)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dk))):
             raise ValueError("the law's moment or stiffness is not finite on the curvature range "
                              f"[{klo:.3g}, {khi:.3g}] the loads reach")
-        kn, qn, dn = k[::2], q[::2], dk[::2]
+        qn, dn = q[::2], dk[::2]
         h = np.diff(qn)
         c0, c1 = kn[:-1], h * dn[:-1]
         c2 = 3 * (kn[1:] - kn[:-1]) - h * (2 * dn[:-1] + dn[1:])
@@ -134,7 +149,7 @@ def _hermite(law: Law, qmax: float, tol: float, max_nodes: int) -> ScalarInverse
         t = (qv - q0) * ih
         return a + t * (b + t * (c + t * d))
 
-    return ScalarInverse(kappa_d, kappa, err, True, n + 1)
+    return ScalarInverse(kappa_d, kappa, err, True, int(kn.size))
 
 
 def scalar_inverse(law: Law, qmax: float, tol: float, max_nodes: int = 1 << 15

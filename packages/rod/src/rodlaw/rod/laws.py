@@ -22,7 +22,13 @@ class NotInvertibleError(ValueError):
 
 @runtime_checkable
 class Law(Protocol):
-    """One deformation mode (bending about a1 or a2, or torsion about a3)."""
+    """One deformation mode (bending about a1 or a2, or torsion about a3).
+
+    A law may also have a ``breakpoints`` attribute: a sequence of curvatures (1/length) where
+    it is less smooth than elsewhere (e.g. where a fitted law joins its linear extension, a
+    jump in dQ2/dkappa2). The solvers' tables then put nodes there instead of resolving the
+    join with a fine grid.
+    """
 
     def moment(self, kappa: np.ndarray) -> np.ndarray:
         """Moment Q(kappa), same shape as kappa."""

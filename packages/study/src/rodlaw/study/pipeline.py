@@ -232,6 +232,17 @@ def _fit_axis(name: str, odd: bool, samples: list[Any]) -> tuple[Any, dict[str, 
     return est, info
 
 
+def _trim(samples: Any, s_min: float) -> Any:
+    """The samples at ``s >= s_min`` (``[estimators] clamp_cells``)."""
+    if s_min <= 0:
+        return samples
+    from dataclasses import replace
+
+    keep = np.asarray(samples.s) >= s_min - 1e-9 * max(s_min, 1.0)
+    return replace(samples, **{k: np.asarray(getattr(samples, k))[keep]
+                               for k in ("s", "kappa", "moment", "weight")})
+
+
 def _torsion_gj(samples: list[Any]) -> float | None:
     """GJ of a linear torsion law through the twist samples (None: no twist measured)."""
     if not samples:
@@ -518,7 +529,8 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
                 raise SceneError(f"calibration load {i + 1}: the inverse failed: {exc}") from exc
 
     # which laws: the plane's bending axis (planar), both bending axes and torsion (3-D)
-    samples = {axis: [inv.axes[axis] for inv in inverses if axis in inv.axes]
+    s_min = scene.clamp_cells * scene.lattice.spacing
+    samples = {axis: [_trim(inv.axes[axis], s_min) for inv in inverses if axis in inv.axes]
                for axis in ("bend1", "bend2", "twist")}
     square = scene.lattice.section[0] == scene.lattice.section[1]
     if planar_axis:
@@ -658,8 +670,13 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
         entry.update({k: info[k] for k in ("cv_error", "fitted_range", "options",
                                            "n_samples")})
         entry["section_law_rms_error"] = section_law[name]
+        entry["fitted_axes"] = list(fit_axes)
         if len(fit_axes) > 1:
             entry["axes"] = infos[name]
+        elif plane is None:  # 3-D with one axis calibrated (square section, checked above)
+            other = "bend1" if fit_axes[0] == "bend2" else "bend2"
+            entry["axes_note"] = (f"only {fit_axes[0]} was calibrated: the {other} law is the "
+                                  "same law (square section)")
         entry["validation"] = val_rows[name]
         est_metrics[name] = entry
     selected = _select(est_metrics)

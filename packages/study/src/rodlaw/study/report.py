@@ -367,7 +367,9 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
         ["measurement", f"centerline{' and section frames' if meas['frames'] else ''}, noise "
                         f"std {meas['noise']:g} per coordinate, seed {meas['seed']}"],
         ["estimators", ", ".join(sc["estimators"]["use"])
-         + (" (odd laws)" if sc["estimators"].get("odd") else "")],
+         + (" (odd laws)" if sc["estimators"].get("odd") else "")
+         + (f"; samples within {sc['estimators']['clamp_cells']} cell(s) of the clamp left "
+            "out of the fits" if sc["estimators"].get("clamp_cells") else "")],
         ["rod model", f"{metrics['model']} ({', '.join(metrics['models'])})"],
         ["versions", ", ".join(f"{k} {v}" for k, v in metrics.get("versions", {}).items())],
     ])

@@ -32,6 +32,8 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     use = ["sinusoidal", "polynomial", "spline", "ridge"]   # default: these four
     # odd = true                # default true: fit odd laws Q(-k) = -Q(k) (the section is
     #                           # symmetric), for the estimators that take the option
+    # clamp_cells = 0           # default 0: leave the samples within this many cells of the
+    #                           # clamp (its boundary layer) out of the fits
 
 ``name`` defaults to the file's stem. Unknown keys anywhere are errors (:class:`SceneError`) that
 list the valid ones; a wrong type or range names the key and the valid range; an unknown
@@ -296,6 +298,11 @@ class Scene:
     odd : bool
         Fit odd laws ``Q(-kappa) = -Q(kappa)`` (the lattice's section is symmetric about
         both principal planes), for the estimators whose factory takes ``odd``.
+    clamp_cells : int
+        Samples at arc length ``s < clamp_cells * spacing`` are left out of the fits (default
+        0: all). The clamp is a boundary layer of the lattice, and the section-frame
+        curvature feels it more than the centerline does: with ``frames = true`` one or two
+        cells are worth leaving out. At least 5 samples per load case must remain.
     source : str
         Where the scene came from (``"builtin:paper"``, a path, or ``"python"``).
     """
@@ -307,6 +314,7 @@ class Scene:
     measurement: MeasurementSpec = field(default_factory=MeasurementSpec)
     estimators: tuple[str, ...] = DEFAULT_ESTIMATORS
     odd: bool = True
+    clamp_cells: int = 0
     source: str = field(default="python", compare=False)
 
     def __post_init__(self) -> None:
@@ -336,6 +344,12 @@ class Scene:
                              "than once")
         object.__setattr__(self, "estimators", names)
         object.__setattr__(self, "odd", _boolean(self.odd, "[estimators] odd"))
+        cc = _integer(self.clamp_cells, "[estimators] clamp_cells", 0)
+        if cc > self.lattice.cells - 5:
+            raise SceneError(f"[estimators] clamp_cells must be in [0, {self.lattice.cells - 5}] "
+                             f"(at least 5 of the {self.lattice.cells + 1} stations must remain "
+                             f"for the fits), got {cc}")
+        object.__setattr__(self, "clamp_cells", cc)
         if self.measurement.frames is False:
             bad = [i + 1 for i, ld in enumerate(self.calibration) if not ld.planes]
             if bad:
@@ -373,7 +387,8 @@ class Scene:
             "calibration": [ld.to_dict() for ld in self.calibration],
             "validation": [ld.to_dict() for ld in self.validation],
             "measurement": self.measurement.to_dict(),
-            "estimators": {"use": list(self.estimators), "odd": self.odd},
+            "estimators": {"use": list(self.estimators), "odd": self.odd,
+                           "clamp_cells": self.clamp_cells},
         }
 
     @classmethod
@@ -409,7 +424,7 @@ _TOP = ("name", "lattice", "calibration", "validation", "measurement", "estimato
 _LATTICE = ("cells", "section", "spacing", "stiffness", "profile")
 _LOAD = ("force", "moment", "follower")
 _MEASUREMENT = ("noise", "seed", "frames")
-_ESTIMATORS = ("use", "odd")
+_ESTIMATORS = ("use", "odd", "clamp_cells")
 
 
 def _lattice_values(table: Mapping[str, Any]) -> dict[str, Any]:
@@ -503,7 +518,8 @@ def _parse_scene(data: Mapping[str, Any], *, name: str | None, source: str,
         _check_estimator_names(use)
     return Scene(name=scene_name, lattice=lattice, calibration=calibration,
                  validation=validation, measurement=measurement, estimators=tuple(use),
-                 odd=est.get("odd", True), source=source)
+                 odd=est.get("odd", True), clamp_cells=est.get("clamp_cells", 0),
+                 source=source)
 
 
 def load_scene(name_or_path: str | os.PathLike[str]) -> Scene:
