@@ -1,0 +1,139 @@
+"""Sweeps as Dask tasks: in this process, in local worker processes, or on a cluster.
+
+:func:`run_sweep` turns each :class:`~rodlaw.study.bench.core.Task` into one Dask task
+(``dask.delayed(run_task)(task)``) and computes them:
+
+* ``scheduler=None, workers=1`` (the default): Dask's synchronous scheduler in this process,
+  one task at a time, so that the timings do not compete for the cores;
+* ``scheduler=None, workers=N > 1``: Dask's local process pool with N workers (for sweeps
+  whose results are accuracies rather than times, e.g. stability maps);
+* ``scheduler="tcp://host:port"`` (or a ``distributed.Client``): the tasks are submitted to
+  that dask.distributed cluster and gathered as they complete.
+
+The result is the rows of every task in the order of the tasks, whatever order they ran in,
+so a sweep's rows are the same on any engine (tested on a LocalCluster against the serial
+run). Progress goes to ``progress`` (default: the logger), one line per finished task.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from .core import Task, run_task
+
+__all__ = ["run_sweep"]
+
+log = logging.getLogger("rodlaw.study.bench")
+
+Progress = Callable[[str], None]
+
+
+def _say(progress: Progress | None) -> Progress:
+    return progress or (lambda msg: log.info("%s", msg))
+
+
+def run_sweep(tasks: Sequence[Task], *, scheduler: Any = None, workers: int = 1,
+              progress: Progress | None = None) -> list[dict[str, Any]]:
+    """Run the tasks as Dask tasks and return their rows, in task order.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+    scheduler : str or distributed.Client, optional
+        Address of a dask.distributed scheduler (``"tcp://10.0.0.5:8786"``) or a client. By
+        default the tasks run on this machine with no setup.
+    workers : int
+        Local worker processes (default 1: the synchronous scheduler, best for timings).
+        Ignored with ``scheduler``.
+    progress : callable, optional
+        Called with one line per finished task (``"[3/12] rod: shooting rtol sweep (1.2 s)"``).
+
+    Raises
+    ------
+    ValueError
+        ``workers`` below 1, or a scheduler that is neither an address nor a client.
+    ImportError
+        ``scheduler`` given but dask.distributed is not installed (it is a dependency of
+        rodlaw-study, so this means a broken environment).
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    say = _say(progress)
+    tasks = list(tasks)
+    if not tasks:
+        return []
+    if scheduler is not None:
+        return _distributed(tasks, scheduler, say)
+    return _local(tasks, workers, say)
+
+
+def _line(done: int, total: int, task: Task, seconds: float, rows: list[dict[str, Any]]
+          ) -> str:
+    bad = sum(r.get("status") == "failed" for r in rows)
+    skip = sum(r.get("status") == "skipped" for r in rows)
+    extra = "".join([f", {bad} failed" if bad else "", f", {skip} skipped" if skip else ""])
+    return f"[{done}/{total}] {task.family}: {task.name} ({seconds:.1f} s{extra})"
+
+
+def _local(tasks: list[Task], workers: int, say: Progress) -> list[dict[str, Any]]:
+    import dask
+    from dask.callbacks import Callback
+
+    total = len(tasks)
+    names = {}
+    delayed = []
+    for i, task in enumerate(tasks):
+        d = dask.delayed(run_task, pure=False, name=f"rodlaw-bench-{i}")(task)
+        names[d.key] = task
+        delayed.append(d)
+    started: dict[Any, float] = {}
+    finished = [0]
+
+    def pretask(key: Any, dsk: Any, state: Any) -> None:
+        started[key] = time.perf_counter()
+
+    def posttask(key: Any, result: Any, dsk: Any, state: Any, worker_id: Any) -> None:
+        task = names.get(key)
+        if task is None:
+            return
+        finished[0] += 1
+        seconds = time.perf_counter() - started.get(key, time.perf_counter())
+        say(_line(finished[0], total, task, seconds, result))
+
+    scheduler = "sync" if workers == 1 else "processes"
+    kwargs: dict[str, Any] = {} if workers == 1 else {"num_workers": workers}
+    # with processes, the callbacks run in this process as results arrive
+    with Callback(pretask=pretask, posttask=posttask):
+        results = dask.compute(*delayed, scheduler=scheduler, **kwargs)
+    return [r for rows in results for r in rows]
+
+
+def _distributed(tasks: list[Task], scheduler: Any, say: Progress) -> list[dict[str, Any]]:
+    from distributed import Client, as_completed
+
+    own = False
+    if isinstance(scheduler, Client):
+        client = scheduler
+    elif isinstance(scheduler, str):
+        client = Client(scheduler)
+        own = True
+    else:
+        raise ValueError("scheduler must be the address of a dask.distributed scheduler "
+                         f"(e.g. 'tcp://127.0.0.1:8786') or a Client, got {scheduler!r}")
+    try:
+        t0 = time.perf_counter()
+        futures = [client.submit(run_task, task, pure=False, key=f"rodlaw-bench-{i}")
+                   for i, task in enumerate(tasks)]
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[list[dict[str, Any]] | None] = [None] * len(tasks)
+        for done, (fut, rows) in enumerate(as_completed(futures, with_results=True), 1):
+            i = index[fut.key]
+            results[i] = rows
+            say(_line(done, len(tasks), tasks[i], time.perf_counter() - t0, rows))
+    finally:
+        if own:
+            client.close()
+    return [r for rows in results if rows is not None for r in rows]
