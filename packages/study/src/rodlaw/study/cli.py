@@ -5,8 +5,9 @@ logs and progress go to stderr. Exit codes: 0 success, 1 bad input (the
 message names the parameter and its valid range), 2 a solve that did not
 converge (the JSON still prints, with ``converged: false``).
 
-Implemented: ``rodlaw study``, ``rodlaw lattice``, ``rodlaw rod``, ``rodlaw estimate``,
-``rodlaw estimators`` and ``rodlaw render``. ``rodlaw bench`` is not implemented yet.
+Commands: ``rodlaw study``, ``rodlaw lattice``, ``rodlaw rod``, ``rodlaw estimate``,
+``rodlaw estimators``, ``rodlaw render`` and ``rodlaw bench`` (exit code 3: an accuracy
+worse than the baseline, with ``--check``).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ __all__ = ["main"]
 
 log = logging.getLogger("rodlaw")
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_NOT_CONVERGED = 0, 1, 2
+EXIT_OK, EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, EXIT_WORSE = 0, 1, 2, 3
 
 # options whose value is a comma-separated vector that may start with '-'
 _VECTOR_OPTIONS = ("--force", "--moment", "--tangent")
@@ -583,6 +584,100 @@ def _run_study(args: argparse.Namespace, out: TextIO) -> int:
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
 
 
+# ---------------------------------------------------------------------- bench
+_BENCH_NAMES = ("lattice", "rod", "inverse", "estimators", "study", "all")
+
+
+def _add_bench(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench", help="speed against accuracy: sweep every method's accuracy knobs",
+        description="Sweep each method's accuracy knobs and measure wall time (median of "
+                    "repeats, min-max spread) against error (a closed form where one exists, "
+                    "else a converged run at the tightest settings); run the peers "
+                    "(OpenSeesPy, PyElastica) on the same problems where installed "
+                    "(rodlaw-study[peers]). Writes bench.csv, one time-against-error chart "
+                    "per family (log-log, Pareto front marked), scaling.png and summary.md "
+                    "(the fastest point within each error budget) into --out DIR. The sweeps "
+                    "run as Dask tasks: locally by default, on a dask.distributed cluster "
+                    "with --scheduler. --quick (under a minute) is compared with the baseline "
+                    "shipped with rodlaw: accuracy changes are checked, time changes are "
+                    "advisory.")
+    p.add_argument("names", nargs="*", default=["all"], metavar="BENCH",
+                   help=f"what to run: {', '.join(_BENCH_NAMES)} (default all)")
+    p.add_argument("--out", metavar="DIR", default="bench-out",
+                   help="output folder (default bench-out)")
+    p.add_argument("--quick", action="store_true",
+                   help="the short sweeps (under a minute for all; what the tests run)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="a dask.distributed scheduler address, e.g. tcp://10.0.0.5:8786 "
+                        "(default: run on this machine)")
+    p.add_argument("--workers", type=_int_at_least("--workers", 1), default=1,
+                   help="local worker processes without --scheduler (default 1: timings "
+                        "do not compete for the cores)")
+    p.add_argument("--baseline", metavar="CSV", default=None,
+                   help="compare with this bench.csv (default with --quick: the baseline "
+                        "shipped with rodlaw; 'none' to skip)")
+    p.add_argument("--check", action="store_true",
+                   help="exit with code 3 if an accuracy is worse than the baseline's")
+    p.set_defaults(run=_run_bench)
+
+
+def _run_bench(args: argparse.Namespace, out: TextIO) -> int:
+    from pathlib import Path
+
+    from .bench import default_baseline, run_bench
+
+    bad = [n for n in args.names if n not in _BENCH_NAMES]
+    if bad:
+        raise BadInput(f"unknown bench {', '.join(map(repr, bad))}; choose from "
+                       f"{', '.join(_BENCH_NAMES)}")
+    baseline: Path | None
+    if args.baseline is None:
+        baseline = default_baseline() if args.quick else None
+    elif args.baseline.lower() == "none":
+        baseline = None
+    else:
+        baseline = Path(args.baseline)
+        if not baseline.is_file():
+            raise BadInput(f"--baseline {args.baseline!r}: no such file")
+    if baseline is not None and not baseline.is_file():
+        log.warning("no baseline at %s: nothing to compare with", baseline)
+        baseline = None
+
+    def progress(message: str) -> None:
+        print(message, file=sys.stderr, flush=True)
+
+    result = run_bench(args.names, out=args.out, quick=args.quick, scheduler=args.scheduler,
+                       workers=args.workers, baseline=baseline, progress=progress)
+    counts: dict[str, int] = {}
+    for r in result.rows:
+        counts[str(r.get("status"))] = counts.get(str(r.get("status")), 0) + 1
+    lines = [f"rows         {len(result.rows)} ("
+             + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())) + ")",
+             f"seconds      {result.seconds:.1f}",
+             f"csv          {result.csv}",
+             f"charts       {', '.join(str(p) for p in result.charts)}",
+             f"summary      {result.summary}"]
+    c = result.comparison
+    if c is not None:
+        from .bench.report import comparison_text
+
+        lines += ["", f"against the baseline {baseline}:", comparison_text(c)]
+    doc = {"rows": result.rows, "csv": str(result.csv), "summary": str(result.summary),
+           "charts": [str(p) for p in result.charts], "seconds": result.seconds,
+           "comparison": c}
+    _emit(doc, args.json, out, lines)
+    failed = counts.get("failed", 0)
+    if failed:
+        print(f"warning: {failed} bench task(s) failed (see {result.summary})",
+              file=sys.stderr)
+    if args.check and c is not None and c["worse"]:
+        print(f"error: {len(c['worse'])} accuracy figure(s) worse than the baseline",
+              file=sys.stderr)
+        return EXIT_WORSE
+    return EXIT_OK
+
+
 # ---------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="rodlaw", description=__doc__.split("\n\n")[0] if __doc__ else None)
@@ -606,6 +701,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_estimate(sub)
     _add_render(sub)
     _add_study(sub)
+    _add_bench(sub)
     return parser
 
 

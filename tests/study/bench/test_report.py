@@ -1,0 +1,79 @@
+"""The bench's outputs from synthetic rows: error budgets, the fastest point within each, the
+baseline comparison (accuracy checked, time advisory), the CSV round trip, charts, summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rodlaw.study.bench.core import COLUMNS, read_csv, row, skipped, write_csv_atomic
+from rodlaw.study.bench.report import best_points, budgets, compare, write_report
+
+
+def rows() -> list[dict]:
+    out = []
+    for method, t0, e0 in (("fast", 1e-3, 1e-2), ("slow", 1e-2, 1e-6)):
+        for i, knob in enumerate(("1e-4", "1e-8")):
+            t = t0 * (1 + i)
+            out.append(row("toy", method, "case A", knob="rtol", value=knob,
+                           seconds_median=t, seconds_min=0.9 * t, seconds_max=1.2 * t,
+                           repeats=5, error=e0 * 10.0 ** (-2 * i), error_measure="tip / L",
+                           reference="closed form"))
+    out.append(skipped("toy", "peer", "case A", "peer not installed"))
+    return out
+
+
+def test_budgets_span_the_errors() -> None:
+    assert budgets(rows()) == [1e-2, 1e-4, 1e-6, 1e-8]
+    assert budgets(rows(), most=2) == [1e-2, 1e-8]
+    assert budgets([]) == []
+
+
+def test_best_points_are_the_fastest_within_budget() -> None:
+    best = {bp["budget"]: bp["row"] for bp in best_points(rows(), [1e-2, 1e-4, 1e-7, 1e-9])}
+    assert best[1e-2]["method"] == "fast" and best[1e-2]["value"] == "1e-4"
+    assert best[1e-4]["method"] == "fast" and best[1e-4]["value"] == "1e-8"
+    assert best[1e-7]["method"] == "slow" and best[1e-7]["value"] == "1e-8"
+    assert best[1e-9] is None
+
+
+def test_compare_checks_accuracy_and_reports_time() -> None:
+    base = rows()
+    new = [dict(r) for r in base]
+    new[0]["error"] *= 10  # worse
+    new[3]["error"] /= 10  # better
+    new[1]["error"] *= 1.2  # within the tolerance
+    for r in new:
+        if r.get("seconds_median"):
+            r["seconds_median"] *= 2
+    new.append(row("toy", "fresh", "case A", seconds_median=1.0, error=0.1))
+    c = compare(new, base)
+    assert c["matched"] == 4
+    assert [e["key"] for e in c["worse"]] == ["toy | fast | case A | rtol | 1e-4"]
+    assert [e["key"] for e in c["better"]] == ["toy | slow | case A | rtol | 1e-8"]
+    assert c["time_ratio_median"] == pytest.approx(2.0)
+    assert c["new"] == ["toy | fresh | case A"] and c["missing"] == []
+
+
+def test_csv_round_trip(tmp_path: Path) -> None:
+    path = write_csv_atomic(tmp_path / "b.csv", rows())
+    assert path.read_text().splitlines()[0] == ",".join(COLUMNS)
+    back = read_csv(path)
+    assert len(back) == 5
+    assert back[0]["error"] == rows()[0]["error"] and back[0]["repeats"] == 5
+    assert back[4]["status"] == "skipped" and back[4]["error"] is None
+    (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match="not a rodlaw bench CSV"):
+        read_csv(tmp_path / "bad.csv")
+
+
+def test_write_report(tmp_path: Path) -> None:
+    res = write_report(rows(), tmp_path / "out", quick=True, comparison=compare(rows(), rows()),
+                       seconds=1.5)
+    assert res.csv.is_file() and res.summary.is_file()
+    assert [p.name for p in res.charts] == ["toy.png"] and res.charts[0].stat().st_size > 5000
+    text = res.summary.read_text()
+    assert "| case A | 1e-06 | slow rtol=1e-4 |" in text
+    assert "skipped: peer (case A): peer not installed" in text
+    assert "4 rows matched" in text and "0 worse" in text
