@@ -64,8 +64,7 @@ def _child(spec: dict[str, Any]) -> dict[str, Any]:
                residual=eq.residual, deflection_ratio=float(eq.tip_displacement[1]
                                                             / lat.length))
     if spec.get("peer"):
-        sys.path.insert(0, str(ROOT / "tests" / "lattice"))
-        import opensees_peer  # type: ignore[import-not-found]
+        from rodlaw.study.bench import opensees as opensees_peer
 
         if opensees_peer.available():
             ptimes, res = [], None

@@ -23,7 +23,6 @@ Writes DIR/rod.json (default bench-out/) and prints a table.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import statistics
 import sys
 from pathlib import Path
@@ -34,32 +33,10 @@ from _common import timed, write_json_atomic
 
 from rodlaw.rod import LinearLaw, Rod, solve_forward
 from rodlaw.rod.elastica import elastica_tip
+from rodlaw.study.bench.rod import CubicLaw  # Q = EI k + c k^3, a user's nonlinear law
 
-ROOT = Path(__file__).resolve().parent.parent
 L, EI, GJ = 30.0, 1.25, 1.0
 FORCE = (0.0, 0.004, 0.0)
-
-
-class CubicLaw:
-    """A stiffening law Q = EI k + c k^3 with its inverse by vectorized Newton (a user's law)."""
-
-    def __init__(self, ei: float = EI, c: float = 2.0) -> None:
-        self.ei, self.c = ei, c
-
-    def moment(self, k: Any) -> Any:
-        k = np.asarray(k, dtype=float)
-        return self.ei * k + self.c * k**3
-
-    def stiffness(self, k: Any) -> Any:
-        k = np.asarray(k, dtype=float)
-        return self.ei + 3 * self.c * k**2
-
-    def curvature(self, q: Any) -> Any:
-        q = np.asarray(q, dtype=float)
-        k = q / self.ei
-        for _ in range(60):
-            k = k - (self.moment(k) - q) / self.stiffness(k)
-        return k
 
 
 def spread(ts: list[float]) -> str:
@@ -132,15 +109,11 @@ def inverse(repeats: int) -> list[dict[str, Any]]:
 
 
 def peer(quick: bool) -> dict[str, Any] | None:
-    if importlib.util.find_spec("elastica") is None:
+    from rodlaw.study.bench import elastica
+
+    if not elastica.available():
         return None
-    spec = importlib.util.spec_from_file_location("elastica_peer",
-                                                  ROOT / "benchmarks" / "elastica_peer.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["elastica_peer"] = mod
-    spec.loader.exec_module(mod)
-    return mod.compare_with_rodlaw(quick=quick)
+    return elastica.compare_with_rodlaw(quick=quick)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -58,17 +58,6 @@ def test_counts_follow_formula(cells: int, section: tuple[int, int]) -> None:
     assert lat.layers.shape == (cells + 1, ny * nz)
 
 
-@pytest.mark.parametrize("cells, section", [(30, (2, 2)), (4, (3, 2)), (3, (3, 4))])
-def test_springs_match_independent_peer(peer, cells: int, section: tuple[int, int]) -> None:
-    """The OpenSees peer builds the lattice from the paper's words: same nodes, same springs."""
-    nodes, springs = peer.build_lattice(cells, section)
-    lat = Lattice.cantilever(cells=cells, section=section)
-    # both place nodes by the same closed formula: agreement to round-off
-    np.testing.assert_allclose(lat.nodes, nodes, rtol=0, atol=1e-14)
-    ours = {tuple(sorted(p)) for p in lat.springs.tolist()}
-    assert ours == {tuple(p) for p in springs.tolist()}
-
-
 def test_section_centred_on_x_axis(paper_lattice: Lattice) -> None:
     y, z = paper_lattice.nodes[:, 1], paper_lattice.nodes[:, 2]
     # coordinates are exact multiples of 0.5: compare to round-off

@@ -49,7 +49,10 @@ def test_serial_rows_in_task_order_with_progress() -> None:
     rows = run_sweep(TASKS, progress=lines.append)
     assert [r["case"] for r in rows] == [f"x={x:g}" for x in (2.0, 10.0) for _ in range(3)]
     assert [r["value"] for r in rows] == ["1", "3", "6"] * 2
-    assert len(lines) == len(TASKS) and lines[0].startswith("[1/6] toy: x=2.0 n=1")
+    # one line per task (in the order they finished, which the scheduler chooses)
+    assert sorted(line.split("] ")[0] for line in lines) == sorted(f"[{i}/6" for i in
+                                                                  range(1, 7))
+    assert {line.split(": ")[1].split(" (")[0] for line in lines} == {t.name for t in TASKS}
     errs = [r["error"] for r in rows[:3]]
     assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-15  # Newton converges quadratically
     assert all(r["seconds_min"] <= r["seconds_median"] <= r["seconds_max"] for r in rows)

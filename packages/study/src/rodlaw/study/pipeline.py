@@ -4,8 +4,10 @@
 DESIGN.md, seed paper sections 3-4):
 
 1. solve the lattice under each calibration load (:func:`rodlaw.lattice.solve_static`);
-2. measure its centerline (stations ``s_i = i h``), optionally the section frames, with the
-   scene's Gaussian noise on each coordinate (seeded; the clamp station is exact);
+2. measure its centerline (stations ``s_i = i h``, or every k-th of them with ``[measurement]
+   stations``: :meth:`~rodlaw.study.scene.Scene.station_index`), optionally the section
+   frames, with the scene's Gaussian noise on each coordinate (seeded; the clamp station is
+   exact);
 3. invert each measured shape with its known tip loads into moment-curvature samples
    (:func:`rodlaw.rod.invert_shape`);
 4. fit every selected estimator on the samples of all calibration loads (cross-validation
@@ -169,14 +171,20 @@ class _Measured:
 
 
 def _measure(eq: Any, load: LoadSpec, scene: Scene, rng: np.random.Generator) -> _Measured:
-    """The centerline (and frames) as measured, and the tip wrench in global components."""
+    """The centerline (and frames) as measured, and the tip wrench in global components.
+
+    Only the scene's measured stations (:meth:`Scene.station_index`) are kept.
+    """
+    idx = scene.station_index()
     s, c = eq.centerline()
-    points = np.array(c, dtype=float)
+    s = np.asarray(s, dtype=float)[idx]
+    points = np.array(c, dtype=float)[idx]
     noise = scene.measurement.noise
     if noise > 0:
         points[1:] += rng.normal(0.0, noise, size=points[1:].shape)  # the clamp stays exact
     fr = eq.section_frames() if (scene.measurement.frames or load.follower) else None
-    frames = fr.directors if (fr is not None and scene.measurement.frames) else None
+    frames = (np.asarray(fr.directors)[idx] if (fr is not None and scene.measurement.frames)
+              else None)
     force, moment = np.asarray(load.force, float), np.asarray(load.moment, float)
     if load.follower:  # the known loads are fixed in the tip frame: rotate them with it
         rot = fr.rotations[-1]  # type: ignore[union-attr]

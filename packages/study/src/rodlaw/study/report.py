@@ -364,8 +364,10 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
                                            else "")],
         *[[f"calibration {i + 1}", _load_text(ld)] for i, ld in enumerate(sc["calibration"])],
         *[[f"validation {i + 1}", _load_text(ld)] for i, ld in enumerate(sc["validation"])],
-        ["measurement", f"centerline{' and section frames' if meas['frames'] else ''}, noise "
-                        f"std {meas['noise']:g} per coordinate, seed {meas['seed']}"],
+        ["measurement", f"centerline{' and section frames' if meas['frames'] else ''}"
+                        + (f" at {meas['stations']} stations" if meas.get("stations") else
+                           " at every station")
+                        + f", noise std {meas['noise']:g} per coordinate, seed {meas['seed']}"],
         ["estimators", ", ".join(sc["estimators"]["use"])
          + (" (odd laws)" if sc["estimators"].get("odd") else "")
          + (f"; samples within {sc['estimators']['clamp_cells']} cell(s) of the clamp left "

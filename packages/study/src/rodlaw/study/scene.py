@@ -27,6 +27,9 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     noise = 0.0                 # >= 0: std of the Gaussian noise on each station coordinate
     seed = 0                    # integer >= 0
     frames = false              # also measure the section frames
+    # stations = 31             # default: every lattice station (cells + 1); fewer: every
+    #                           # k-th station, clamp and tip included (stations - 1 must
+    #                           # divide cells, and at least 5)
 
     [estimators]
     use = ["sinusoidal", "polynomial", "spline", "ridge"]   # default: these four
@@ -34,6 +37,12 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     #                           # symmetric), for the estimators that take the option
     # clamp_cells = 0           # default 0: leave the samples within this many cells of the
     #                           # clamp (its boundary layer) out of the fits
+
+``[measurement] stations`` measures the centerline (and frames) at fewer stations than the
+lattice has layers: ``stations = n`` keeps every ``cells / (n - 1)``-th station, the clamp and
+the tip included, so ``n - 1`` must divide ``cells`` and ``n >= 5`` (with ``clamp_cells``, at
+least 5 measured stations must remain at ``s >= clamp_cells * spacing``). Only the inverse sees
+the fewer stations; the validation still compares the centerlines at every lattice station.
 
 ``name`` defaults to the file's stem. Unknown keys anywhere are errors (:class:`SceneError`) that
 list the valid ones; a wrong type or range names the key and the valid range; an unknown
@@ -53,11 +62,15 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = [
     "BUILTIN_SCENES",
     "DEFAULT_ESTIMATORS",
+    "MIN_STATIONS",
     "LatticeSpec",
     "LoadSpec",
     "MeasurementSpec",
@@ -65,6 +78,7 @@ __all__ = [
     "SceneError",
     "builtin_scenes",
     "load_scene",
+    "station_counts",
 ]
 
 #: Estimators of a scene that names none: the four built-ins.
@@ -73,6 +87,8 @@ DEFAULT_ESTIMATORS: tuple[str, ...] = ("sinusoidal", "polynomial", "spline", "ri
 _FAMILIES: tuple[str, ...] = ("axial", "transverse", "diagonal")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _MIN_CELLS = 5  # the interior stiffness reference needs 2 boundary cuts at each end + 1
+#: Fewest measured stations of ``[measurement] stations`` (and fewest left for the fits).
+MIN_STATIONS = 5
 
 
 class SceneError(ValueError):
@@ -138,6 +154,27 @@ def _vector3(value: Any, where: str) -> tuple[float, float, float]:
                          f"got {value!r}")
     x, y, z = (_number(v, f"{where} (each of three finite numbers [x, y, z])") for v in value)
     return (x, y, z)
+
+
+def station_counts(cells: int) -> list[int]:
+    """The valid ``[measurement] stations`` of a lattice of ``cells`` cells, most first.
+
+    Every k-th lattice station is measured, the clamp and the tip included, so ``stations - 1``
+    divides ``cells`` (``stations = cells + 1`` measures them all), and ``stations >=``
+    :data:`MIN_STATIONS`.
+
+    Parameters
+    ----------
+    cells : int
+        Cells of the lattice (>= 1).
+
+    Returns
+    -------
+    list of int
+        E.g. ``[31, 16, 11, 7, 6]`` for 30 cells.
+    """
+    return [cells // k + 1 for k in range(1, cells + 1)
+            if cells % k == 0 and cells // k + 1 >= MIN_STATIONS]
 
 
 # ----------------------------------------------------------------------------- specs
@@ -262,21 +299,34 @@ class MeasurementSpec:
         Seed (>= 0) of the noise generator (one stream over the calibration loads in order).
     frames : bool
         Also measure the section orientations (needed for non-planar calibration loads).
+    stations : int or None
+        Number of measured stations, uniformly spaced along the rod with the clamp and the tip
+        included (None, the default: every lattice station, ``cells + 1``). At least
+        :data:`MIN_STATIONS`; the scene checks that ``stations - 1`` divides its cells
+        (:meth:`Scene.station_index`).
     """
 
     noise: float = 0.0
     seed: int = 0
     frames: bool = False
+    stations: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "noise", _number(self.noise, "[measurement] noise",
                                                   minimum=0.0))
         object.__setattr__(self, "seed", _integer(self.seed, "[measurement] seed", 0))
         object.__setattr__(self, "frames", _boolean(self.frames, "[measurement] frames"))
+        if self.stations is not None:
+            object.__setattr__(self, "stations", _integer(
+                self.stations, "[measurement] stations (omit it to measure every station)",
+                MIN_STATIONS))
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``[measurement]`` table."""
-        return {"noise": self.noise, "seed": self.seed, "frames": self.frames}
+        """The ``[measurement]`` table (``stations`` only when set)."""
+        out: dict[str, Any] = {"noise": self.noise, "seed": self.seed, "frames": self.frames}
+        if self.stations is not None:
+            out["stations"] = self.stations
+        return out
 
 
 @dataclass(frozen=True)
@@ -350,6 +400,7 @@ class Scene:
                              f"(at least 5 of the {self.lattice.cells + 1} stations must remain "
                              f"for the fits), got {cc}")
         object.__setattr__(self, "clamp_cells", cc)
+        self._check_stations()
         if self.measurement.frames is False:
             bad = [i + 1 for i, ld in enumerate(self.calibration) if not ld.planes]
             if bad:
@@ -357,6 +408,42 @@ class Scene:
                     f"calibration load(s) {bad} are not planar in a principal plane: inverting "
                     "a 3-D shape needs the section orientations; set [measurement] frames = "
                     "true (or use loads with Fz = Mx = My = 0, or Fy = Mx = Mz = 0)")
+
+    def _check_stations(self) -> None:
+        """``[measurement] stations`` against the lattice's cells and ``clamp_cells``."""
+        n = self.measurement.stations
+        if n is None:
+            return
+        cells = self.lattice.cells
+        if cells % (n - 1):
+            raise SceneError(
+                f"[measurement] stations must be one of "
+                f"{', '.join(map(str, sorted(station_counts(cells))))} for a "
+                f"lattice of {cells} cells (every k-th lattice station is measured, the clamp "
+                f"and the tip included, so stations - 1 must divide the cells), got {n}")
+        step = cells // (n - 1)
+        left = n - math.ceil(self.clamp_cells / step)
+        if left < MIN_STATIONS:
+            raise SceneError(
+                f"[measurement] stations = {n} leaves {left} measured station(s) beyond "
+                f"[estimators] clamp_cells = {self.clamp_cells} (one every {step} cells); at "
+                f"least {MIN_STATIONS} must remain for the fits: measure more stations or "
+                "lower clamp_cells")
+
+    def station_index(self) -> np.ndarray:
+        """Indices of the measured stations among the lattice's ``cells + 1`` stations.
+
+        Returns
+        -------
+        ndarray of int, shape (stations,)
+            ``0, k, 2k, ..., cells`` with ``k = cells / (stations - 1)`` (every station when
+            ``[measurement] stations`` is not set).
+        """
+        import numpy as np
+
+        cells = self.lattice.cells
+        n = self.measurement.stations or cells + 1
+        return np.arange(0, cells + 1, cells // (n - 1))
 
     # ------------------------------------------------------------------ derived
     @property
@@ -423,7 +510,7 @@ class Scene:
 _TOP = ("name", "lattice", "calibration", "validation", "measurement", "estimators")
 _LATTICE = ("cells", "section", "spacing", "stiffness", "profile")
 _LOAD = ("force", "moment", "follower")
-_MEASUREMENT = ("noise", "seed", "frames")
+_MEASUREMENT = ("noise", "seed", "frames", "stations")
 _ESTIMATORS = ("use", "odd", "clamp_cells")
 
 

@@ -1,10 +1,12 @@
 """Independent OpenSeesPy reference solver for the spring-lattice cantilever.
 
-This module rebuilds the cubic spring lattice of the seed paper from its verbal
-description, without importing rodlaw, and solves its large-displacement static
-equilibrium under a dead tip force with OpenSeesPy (``corotTruss`` elements,
-full Newton, load control, an exact sparse direct solver). It serves as a
-trusted peer for rodlaw's own lattice solver.
+The peer of the lattice benchmark (``rodlaw bench lattice``: the ``peers`` family, see
+:mod:`rodlaw.study.bench.lattice`) and of the committed fixture
+``tests/lattice/fixtures/opensees_tips.json``. This module rebuilds the cubic spring lattice
+of the seed paper from its verbal description, without importing rodlaw.lattice, and solves
+its large-displacement static equilibrium under a dead tip force with OpenSeesPy
+(``corotTruss`` elements, full Newton, load control, an exact sparse direct solver). It
+serves as a trusted peer for rodlaw's own lattice solver.
 
 The lattice
 -----------
@@ -18,12 +20,15 @@ load; the paper's clamp face has no springs), so a 30-cell 2x2 cantilever has
 ``corotTruss`` of area 1 and modulus ``k l0`` reproduces exactly.
 
 Only numpy is imported at module level; openseespy is imported inside the
-functions that need it, so this module imports on a machine without it.
+functions that need it, so this module imports on a machine without it
+(``pip install 'rodlaw-study[peers]'`` installs it; it also needs Debian's libblas3
+and liblapack3).
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import logging
 import os
 import tempfile
@@ -38,6 +43,7 @@ __all__ = [
     "available",
     "build_lattice",
     "equilibrium_residual",
+    "installed",
     "opensees_version",
     "solve_opensees",
 ]
@@ -72,6 +78,25 @@ def available() -> bool:
         logger.debug("openseespy is not available: %s", exc)
         return False
     return True
+
+
+def installed() -> bool:
+    """Tell whether an openseespy distribution is installed, without importing it.
+
+    Importing openseespy makes OpenSees print a line to stdout when the process exits, so a
+    process whose stdout is a machine-readable document (``rodlaw bench --json``) asks this
+    and runs the solves in a child process.
+
+    Returns
+    -------
+    bool
+        True when ``openseespy`` can be found on the import path (it may still fail to import:
+        see :func:`available`).
+    """
+    try:
+        return importlib.util.find_spec("openseespy") is not None
+    except (ImportError, ValueError):  # a broken or blocked entry on the import path
+        return False
 
 
 def opensees_version() -> str:

@@ -1,4 +1,4 @@
-"""The PyElastica peer (benchmarks/elastica_peer.py) against the closed-form elastica.
+"""The PyElastica peer (rodlaw.study.bench.elastica) against the closed-form elastica.
 
 PyElastica integrates damped Cosserat-rod dynamics; the static tip is where the
 motion comes to rest. Its clamp (``OneEndFixedBC``) fixes the whole first
@@ -13,33 +13,17 @@ run in a fresh environment compiles PyElastica's kernels, about 12 s).
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 import pytest
 
 from rodlaw.rod.elastica import elastica_tip
+from rodlaw.study.bench import elastica as peer
 
 L, EI, P = 30.0, 1.25, 0.004
 RADIUS = 0.6
-
-
-def _load_peer() -> ModuleType:
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "elastica_peer.py"
-    spec = importlib.util.spec_from_file_location("rodlaw_bench_elastica_peer", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-peer = _load_peer()
 
 
 def _run(n: int, force: tuple[float, float, float]) -> dict[str, Any]:
