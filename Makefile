@@ -37,11 +37,12 @@ suite: env
 isolated: env
 	$(PY) scripts/check_isolated.py $(PACKAGES)
 
-bench: env
-	$(PY) benchmarks/bench_lattice.py
-	$(PY) benchmarks/bench_rod.py
-	$(PY) benchmarks/bench_estimators.py
+# rodlaw bench: every family with the peers, into bench-out/ (about 10 minutes on 2 cores);
+# the renders and the cold start of rodlaw study have their own scripts.
+bench: env peers
+	$(VENV)/bin/rodlaw bench all --out bench-out
 	$(PY) benchmarks/bench_viz.py
+	$(PY) benchmarks/bench_study.py
 
 clean:
 	rm -rf $(VENV) .cache

@@ -5,7 +5,7 @@
   case (:func:`rodlaw.viz.speed_accuracy_chart`); ``scaling.png``: time and peak memory
   against springs with the fitted exponents.
 * ``summary.md``: per family and case, the fastest point that meets each of a few error
-  budgets (decades spanning the family's errors), the peers' time ratios and answer
+  budgets (decades spanning the case's errors), the peers' time ratios and answer
   differences, the scaling exponents, what was skipped or failed and why, and the change
   against the baseline.
 
@@ -178,16 +178,19 @@ def _summary(rows: Sequence[Mapping[str, Any]], quick: bool, seconds: float,
         elif fam == "peers":
             lines += _peer_lines(here)
         else:
-            limits = budgets(here)
-            if limits:
-                lines += ["Fastest point within each error budget:", "",
-                          "| case | budget | fastest | time | error |", "|---|---|---|---|---|"]
-                for bp in best_points(here, limits):
+            table = []
+            for case in dict.fromkeys(str(r.get("case") or "") for r in here):
+                sub = [r for r in here if str(r.get("case") or "") == case]
+                for bp in best_points(sub, budgets(sub)):  # decades spanning the case's errors
                     r = bp["row"]
-                    lines.append(f"| {bp['case']} | {bp['budget']:.0e} | "
+                    table.append(f"| {bp['case']} | {bp['budget']:.0e} | "
                                  + (f"{_label(r)} | {_fmt_t(r)} | {_fmt_e(r['error'])} |"
                                     if r else "none | | |"))
-                lines.append("")
+            if table:
+                lines += ["Fastest point within each error budget (decades spanning each "
+                          "case's errors):", "",
+                          "| case | budget | fastest | time | error |", "|---|---|---|---|---|",
+                          *table, ""]
         odd = [r for r in here if r.get("status") != "ok"]
         if odd:
             lines += ["Skipped or failed:", ""]
