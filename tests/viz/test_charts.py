@@ -442,3 +442,17 @@ def test_public_names_resolve_lazily() -> None:
 
     for name in ("law_chart", "centerline_chart", "speed_accuracy_chart", "pareto_front"):
         assert getattr(rodlaw.viz, name) is getattr(charts, name)
+
+
+def test_save_figure_is_atomic_and_checks_the_folder(tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    from rodlaw.viz import save_figure
+
+    fig = Figure(figsize=(2, 2))
+    fig.subplots().plot([0, 1], [1, 0])
+    out = save_figure(fig, tmp_path / "f.png", dpi=50)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.png"]  # no temporary left
+    with pytest.raises(ValueError, match="does not exist"):
+        save_figure(fig, tmp_path / "missing" / "f.png")

@@ -21,6 +21,7 @@ _LAZY = {
     "centerline_error": "charts",
     "speed_accuracy_chart": "charts",
     "pareto_front": "charts",
+    "save_figure": "charts",
 }
 
 __all__ = sorted(_LAZY)

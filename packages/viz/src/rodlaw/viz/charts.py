@@ -38,7 +38,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import Formatter
 
-__all__ = ["centerline_chart", "centerline_error", "law_chart", "pareto_front",
+__all__ = ["centerline_chart", "centerline_error", "law_chart", "pareto_front", "save_figure",
            "speed_accuracy_chart"]
 
 log = logging.getLogger("rodlaw.viz")
@@ -85,6 +85,15 @@ def _check_path(path: str | os.PathLike[str]) -> Path:
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ValueError(f"path {str(p)!r}: folder {str(folder)!r} is not writable")
     return p
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: float = 150) -> Path:
+    """Write ``fig`` to ``path`` atomically (temporary file in the same folder, then rename).
+
+    The format follows the suffix (.png, .svg, .pdf). A missing or unwritable folder is a
+    ValueError naming the path; on any failure no partial file is left.
+    """
+    return _save(fig, path, dpi)
 
 
 def _save(fig: Figure, path: str | os.PathLike[str], dpi: float) -> Path:

@@ -46,7 +46,6 @@ import math
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -461,15 +460,6 @@ def _fit_line(ax: Any, n: np.ndarray, exponent: float, prefactor: float, colour:
 
 
 def _save_atomic(fig: Any, p: Path) -> Path:
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix, dir=p.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=p.suffix[1:].lower())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    log.info("wrote %s", p)
-    return p
+    from rodlaw.viz import save_figure
+
+    return save_figure(fig, p, dpi=fig.dpi)
