@@ -6,9 +6,18 @@ explicit central-difference step ``dt = 1`` is stable:
 
     m_i = safety * dt^2 / 4 * sum_j |K_ij|,
 
-refreshed as the geometric stiffness changes. With kinetic damping the
-velocities are zeroed whenever the kinetic energy passes a peak; with viscous
-damping they decay by ``1 - c`` per step.
+refreshed as the geometric stiffness changes. A pseudo-time step ``time_step``
+other than 1 keeps these masses. The central difference is stable for
+``time_step^2 lambda_max(M^-1 K) <= 4``, i.e. (Gershgorin) for
+``time_step <= sqrt(mass_safety)`` with viscous damping; with kinetic damping
+every restart from rest is a gradient step ``time_step^2 / m`` on the residual,
+stable only for ``time_step^2 lambda_max <= 2``, i.e. ``time_step <=
+sqrt(mass_safety / 2)`` (the default step 1 with the default safety 2). The
+true limits are somewhat larger than these guarantees. Beyond them the
+iteration diverges: the run stops as soon as the residual grows
+``divergence`` times above its starting value and says so.
+With kinetic damping the velocities are zeroed whenever the kinetic energy
+passes a peak; with viscous damping they decay by ``1 - c`` per step.
 """
 
 from __future__ import annotations
@@ -42,6 +51,13 @@ class RelaxationOptions:
         Factor >= 1 on the Gershgorin mass (larger is more robust, slower).
     mass_refresh : int
         Steps between mass updates.
+    time_step : float
+        Pseudo-time step (> 0) with the masses above; guaranteed stable up to
+        ``sqrt(mass_safety / 2)`` (kinetic damping) or ``sqrt(mass_safety)``
+        (viscous damping).
+    divergence : float
+        The run is stopped as diverged when the residual exceeds this multiple
+        (> 1) of its starting value.
     """
 
     rtol: float = 1e-8
@@ -51,8 +67,14 @@ class RelaxationOptions:
     viscosity: float = 0.01
     mass_safety: float = 2.0
     mass_refresh: int = 500
+    time_step: float = 1.0
+    divergence: float = 1e6
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.time_step) and self.time_step > 0):
+            raise ValueError(f"time_step must be a finite number > 0, got {self.time_step!r}")
+        if not (np.isfinite(self.divergence) and self.divergence > 1):
+            raise ValueError(f"divergence must be a finite number > 1, got {self.divergence!r}")
         if self.damping not in ("kinetic", "viscous"):
             raise ValueError(f"damping must be 'kinetic' or 'viscous', got {self.damping!r}")
         if not 0 < self.viscosity < 1:
@@ -85,7 +107,11 @@ def _masses(asm: Assembler, u: np.ndarray, lam: float, safety: float) -> np.ndar
 
 def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0,
                        u0: np.ndarray | None = None) -> RelaxationResult:
-    """Relax to equilibrium at load factor ``lam`` (dt = 1, lattice time units)."""
+    """Relax to equilibrium at load factor ``lam`` (step ``opts.time_step``, lattice time units).
+
+    Returns an unconverged result whose ``reason`` names the cause and the
+    option to change when the residual blows up or the steps run out.
+    """
     u = np.zeros(asm.n_free) if u0 is None else u0.copy()
     v = np.zeros_like(u)
     st = asm.state(asm.full_positions(u))
@@ -95,13 +121,18 @@ def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0
     r = asm.residual(st, lam)
     norm = float(np.linalg.norm(r))
     history = [norm]
+    start = max(norm, tol)
+    dt = float(opts.time_step)
+    bound_text = (f"sqrt(mass_safety / 2) = {np.sqrt(opts.mass_safety / 2):.3g} with kinetic "
+                  "damping" if opts.damping == "kinetic" else
+                  f"sqrt(mass_safety) = {np.sqrt(opts.mass_safety):.3g} with viscous damping")
     ke_prev = 0.0
     for it in range(1, opts.max_iter + 1):
         if norm <= tol:
             return RelaxationResult(u, True, it - 1, norm, tol, history, "converged")
         if it % opts.mass_refresh == 0:
             m = _masses(asm, u, lam, opts.mass_safety)
-        v_new = v - r / m
+        v_new = v - dt * r / m
         if opts.damping == "viscous":
             v_new *= 1.0 - opts.viscosity
         ke = 0.5 * float(np.sum(m * v_new * v_new))
@@ -112,13 +143,18 @@ def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0
             continue
         ke_prev = ke
         v = v_new
-        u = u + v
+        u = u + dt * v
         st = asm.state(asm.full_positions(u))
         r = asm.residual(st, lam)
         norm = float(np.linalg.norm(r))
-        if not np.isfinite(norm):
-            return RelaxationResult(u, False, it, norm, tol, history,
-                                    "dynamic relaxation blew up (raise mass_safety)")
+        if not np.isfinite(norm) or norm > opts.divergence * start:
+            history.append(norm)
+            return RelaxationResult(
+                u, False, it, norm, tol, history,
+                f"dynamic relaxation diverged at step {it} (|R| = {norm:.3g}, "
+                f"over {opts.divergence:g} times its start {start:.3g}): the pseudo-time step "
+                f"time_step={dt:g} is too large for the masses (guaranteed stable up to "
+                f"{bound_text}); lower time_step or raise mass_safety")
         if it % 1000 == 0:
             history.append(norm)
             log.debug("relaxation step %d: |R| = %.3g", it, norm)

@@ -176,10 +176,13 @@ def solve_static(
         log.info("equilibrium in %d iterations, %d load steps, %.3g s (|R| = %.3g)", iterations,
                  eq.load_steps, seconds, residual)
     elif raise_on_failure:
-        hint = ("Fix the supports or springs so that no part of the lattice can move freely."
-                if "mechanism" in reason else
-                "Try load_steps=<more>, method='arc-length' (past limit points), or a larger "
-                "max_iter.")
+        if "mechanism" in reason:
+            hint = "Fix the supports or springs so that no part of the lattice can move freely."
+        elif method == "relaxation":
+            hint = "Or use method='newton' (the default)."
+        else:
+            hint = ("Try load_steps=<more>, method='arc-length' (past limit points), or a larger "
+                    "max_iter.")
         raise ConvergenceError(
             f"static solve did not converge: {reason}. Last state at load factor "
             f"{lam_reached:.6g}, residual {residual:.3g}. {hint}",

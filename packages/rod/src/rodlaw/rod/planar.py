@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.integrate import odeint
+from scipy.integrate import ODEintWarning, odeint
 
 from .fastlaw import probing, scalar_inverse
 from .laws import Law
@@ -73,8 +73,10 @@ class PlanarSolution:
     other_tip_angles : list of float
         Further tip angles that satisfy the clamp (unstable or not chosen).
     error_estimate : float
-        Clamp-angle residual of the returned solution plus the integrator's
-        and the inverse table's tolerance, times the length (length units).
+        Clamp-angle residual of the returned solution and the inverse table's
+        tolerance, times the length, plus the integration error: the largest
+        position difference from the same final pass at 10x looser tolerances
+        (at least rtol x L) (length units).
     stable : bool or None
         No conjugate point along the rod (dead loads); None for follower loads.
     integrations : int
@@ -122,14 +124,56 @@ def _place(y: np.ndarray, shift: tuple[float, float, float]) -> np.ndarray:
     return pos
 
 
-def _odeint(rhs: Callable, y0: list[float], grid: np.ndarray, rtol: float, atol: float
-            ) -> np.ndarray:
-    y, info = odeint(rhs, y0, grid, rtol=rtol, atol=atol, tfirst=True, full_output=True,
-                     mxstep=20000)
+def _odeint(rhs: Callable, y0: list[float], grid: np.ndarray, rtol: float, atol: float,
+            explain: Callable[[], str | None] | None = None) -> np.ndarray:
+    """LSODA on ``grid``; a failure raises :class:`ShootingError` saying what to change.
+
+    ``explain`` returns a diagnosis of the failure (or None for the generic advice).
+    """
+    with warnings.catch_warnings():  # the failure is reported below, as an error
+        warnings.simplefilter("ignore", ODEintWarning)
+        y, info = odeint(rhs, y0, grid, rtol=rtol, atol=atol, tfirst=True, full_output=True,
+                         mxstep=20000)
     if info["message"] != "Integration successful.":
-        raise ShootingError(f"the rod integration failed ({info['message']}); loosen rtol/atol "
-                            "or check that the law is finite on the loads' moment range")
+        why = explain() if explain is not None else None
+        raise ShootingError(
+            f"the rod integration failed ({info['message'].strip()}): "
+            + (why or "loosen rtol/atol or check that the law is finite on the loads' moment "
+               "range"))
     return y
+
+
+def _flattening(law: Law, qmax: float, ratio: float = 1e-2) -> str | None:
+    """Where the law's stiffness nearly vanishes on the moment range ``|q| <= qmax``, say so.
+
+    A law that flattens (dQ/dkappa -> 0, e.g. a fit that saturates) has a curvature
+    ``Q^{-1}(q)`` that runs away near that moment: the initial-value integration then
+    stalls (LSODA's "excess work"). Returns None when the smallest stiffness on the range is
+    above ``ratio`` times the stiffness at zero curvature.
+    """
+    with probing():
+        try:
+            q = np.linspace(-qmax, qmax, 1025)  # uniform in moment: where the loads reach
+            k = np.asarray(law.curvature(q), dtype=float)
+            klo, khi = float(k[0]), float(k[-1])
+            stiff = np.asarray(law.stiffness(k), dtype=float)
+            s0 = abs(float(np.asarray(law.stiffness(np.zeros(1)), dtype=float)[0]))
+        except (ValueError, ArithmeticError):
+            return None
+    if not (np.all(np.isfinite(stiff)) and np.isfinite(s0) and s0 > 0):
+        return None
+    soft = np.flatnonzero(stiff <= ratio * s0)
+    if soft.size == 0:
+        return None
+    i = int(soft[np.argmin(np.abs(k[soft]))])  # where the flattening starts
+    qi = float(q[i])
+    return (f"the law's stiffness nearly vanishes on the moment range the loads reach "
+            f"(|q| <= {qmax:.3g}): dQ/dkappa = {stiff[i]:.3g} (below {ratio:g} of its "
+            f"{s0:.3g} at zero curvature) from curvature {k[i]:.4g} (moment {qi:.4g}) on, "
+            f"down to {float(stiff.min()):.3g}, so the curvature Q^-1(q) runs away there. "
+            "Use method='collocation', a law whose stiffness stays positive on curvatures "
+            f"[{klo:.3g}, {khi:.3g}] (e.g. a fit constrained to a positive stiffness or "
+            "extended linearly beyond its data), or smaller loads")
 
 
 def _tip_components(tip_angle: float, fx: float, fy: float) -> tuple[float, float]:
@@ -182,6 +226,9 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     inv, table_err = fast.kappa_d, fast.error
     count = [0]
 
+    def explain() -> str | None:
+        return _flattening(law, qmax)
+
     def shoot_rhs(_sp: float, y: np.ndarray, gx: float, gy: float) -> list[float]:
         th = y[1]
         u, du = inv(y[0])
@@ -194,7 +241,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         # In the frame where the tip angle is zero the global force is rotated by -t.
         gx, gy = (fx, fy) if follower else _tip_components(t, fx, fy)
         y = _odeint(lambda sp, y: shoot_rhs(sp, y, gx, gy), [mz, 0.0, 0.0, 1.0], grid,
-                    tol, tol * 1e-2)
+                    tol, tol * 1e-2, explain)
         y[:, 1] += t  # the tip-angle-zero frame back to the global one
         return y
 
@@ -214,7 +261,8 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
 
         def clamp_angle(t: float) -> float:
             gx, gy = _tip_components(t, fx, fy)
-            y = _odeint(lambda sp, y: scan_rhs(sp, y, gx, gy), [mz, 0.0], ends, 1e-6, 1e-8)
+            y = _odeint(lambda sp, y: scan_rhs(sp, y, gx, gy), [mz, 0.0], ends, 1e-6, 1e-8,
+                        explain)
             return float(y[-1, 1]) + t
 
         grid = np.linspace(-math.pi, math.pi, scan + 1)
@@ -229,10 +277,11 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
                 roots.append(_refine(g, float(a), float(b), rtol))
         roots = sorted(set(roots))
         if not roots:
+            why = explain()
             raise ShootingError(
                 "shooting found no tip angle in (-pi, pi] that satisfies the clamp; the load "
                 "may wind the rod more than half a turn: use method='collocation' or increase "
-                "scan")
+                "scan" + (f". Likely cause: {why}" if why else ""))
         fine = np.linspace(0.0, L, 201)
         stab = {r: bool(np.all(shoot(r, fine, rtol)[1:, 3] > 0)) for r in roots}
         pick = [r for r in roots if stab[r]] or roots
@@ -254,19 +303,24 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         c, s = math.cos(th), math.sin(th)
         return [-s * gx + c * gy, -u, -c, -s]
 
-    def final(sp: np.ndarray) -> np.ndarray:
+    def final(sp: np.ndarray, rt: float = rtol, at: float = atol) -> np.ndarray:
         """States (4, m) at s' values ``sp`` (any order), integrated from the tip."""
         order = np.argsort(sp)
         grid = np.concatenate([[0.0], sp[order]])
-        y = _odeint(rhs, [mz, 0.0, 0.0, 0.0], grid, rtol, atol)[1:]
+        y = _odeint(rhs, [mz, 0.0, 0.0, 0.0], grid, rt, at, explain)[1:]
         out = np.empty((4, sp.size))
         out[:, order] = y.T
         return out
 
     s = (np.linspace(0.0, L, stations) if isinstance(stations, int | np.integer)
          else np.asarray(stations, dtype=float))
-    ys = final(np.concatenate([L - s, [L]]))
-    count[0] += 1
+    sp_all = np.concatenate([L - s, [L]])
+    ys = final(sp_all)
+    # integration error: the same pass at 10x looser tolerances (cheap; its difference from
+    # this pass bounds this pass's error when the error grows with the tolerance)
+    loose = final(sp_all, min(10.0 * rtol, 1e-2), 10.0 * atol)
+    count[0] += 2
+    integration = float(np.max(np.hypot(loose[2] - ys[2], loose[3] - ys[3])))
     y, clamp = ys[:, :-1], ys[:, -1]
     theta_clamp = float(clamp[1]) + tip  # global clamp angle: 0 for dead loads up to residual
     # rotate the tip-angle-zero frame by `tip`, then (follower) by -theta_clamp so that the
@@ -279,7 +333,8 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         s=s, positions=_place(y, shift), theta=theta,
         curvature=np.asarray(law.curvature(q), dtype=float), moment=q, tip_angle=float(rot),
         other_tip_angles=others,
-        error_estimate=float((residual + rtol + table_err / kscale) * L), stable=stable,
+        error_estimate=float((residual + table_err / kscale) * L
+                             + max(rtol * L, integration)), stable=stable,
         integrations=count[0], _at=lambda sv: _place(final(L - sv), shift))
 
 
