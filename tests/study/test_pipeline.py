@@ -110,6 +110,19 @@ def test_paper_accuracy_targets(paper: StudyResult) -> None:
                                       / best["centerline_rms_error"])
 
 
+def test_paper_output_error(paper: StudyResult) -> None:
+    """Output-error estimation (linear law through the forward solver) beside the estimators."""
+    oe = paper.metrics["output_error"]
+    assert oe["run"] and oe["family"] == "linear" and oe["success"]
+    assert abs(oe["relative_to_EI_interior"]) <= 0.005  # the 0.5% target of the estimators
+    (row,) = oe["validation"]
+    assert row["converged"] and row["centerline_rms_error"] <= 2e-3
+    # a uniform law fitted to the calibration shape cannot beat the best uniform law fitted
+    # to the validation lattice itself
+    assert row["ratio_to_best_uniform"] >= 1 - 1e-6
+    assert "## Output-error estimation" in (paper.out / "report.md").read_text()
+
+
 def test_paper_ground_truth(paper: StudyResult) -> None:
     gt = paper.metrics["ground_truth"]
     # interior cuts: the centerline inverse matches the section-frame curvature to 1e-4

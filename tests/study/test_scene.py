@@ -78,7 +78,8 @@ def test_round_trip_through_to_dict() -> None:
     again = Scene.from_dict(scene.to_dict())
     assert again == scene
     d = scene.to_dict()
-    assert d["estimators"] == {"use": list(DEFAULT_ESTIMATORS), "odd": True, "clamp_cells": 0}
+    assert d["estimators"] == {"use": list(DEFAULT_ESTIMATORS), "odd": True, "clamp_cells": 0,
+                                "output_error": "linear"}
     assert d["measurement"] == {"noise": 0.0, "seed": 0, "frames": False}
 
 
@@ -135,6 +136,7 @@ def test_unknown_keys_list_the_valid_ones(tmp_path: Path, extra: str, needles: l
         ("[measurement]\nnoise = -0.1\n", ["[measurement] noise", ">= 0"]),
         ("[measurement]\nseed = -1\n", ["[measurement] seed", ">= 0"]),
         ("[measurement]\nframes = 'yes'\n", ["[measurement] frames", "true or false"]),
+        ("[estimators]\noutput_error = 'cubik'\n", ["[estimators] output_error", "'cubic'"]),
         ("[estimators]\nuse = ['spline', 'spline']\n", ["more than once"]),
         ("[estimators]\nodd = 1\n", ["[estimators] odd", "true or false"]),
         ("[[validation]]\nforce = [0.0, 0.1]\n", ["validation load 1", "force", "three"]),

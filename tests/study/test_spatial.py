@@ -85,6 +85,8 @@ def test_3d_scene_uses_the_3d_model_and_fits_both_axes(twist: StudyResult) -> No
         assert row["centerline_max_error"] <= 5e-3
     assert set(m["ground_truth"]["axes"]) == {"bend1", "bend2"}
     assert m["ground_truth"]["curvature_rms_error_interior"] < 1e-4
+    oe = m["output_error"]  # said, not silently left out
+    assert oe["run"] is False and "planar scenes only" in oe["note"]
 
 
 def test_torsion_law_from_twist_samples_matches_the_lattice(twist: StudyResult) -> None:

@@ -19,7 +19,7 @@ from rodlaw.study.bench import BENCHES, default_baseline
 from rodlaw.study.bench.core import COLUMNS, read_csv
 from rodlaw.study.cli import main
 
-FAMILIES = ("lattice", "scaling", "peers", "rod", "inverse", "estimators", "study")
+FAMILIES = ("lattice", "scaling", "peers", "rod", "inverse", "estimators", "study", "stability")
 
 
 @pytest.fixture(scope="module")
@@ -35,20 +35,23 @@ def test_exit_code_and_files(quick: dict[str, Any]) -> None:
     assert quick["code"] == 0, quick["doc"].get("comparison")
     assert (out / "bench.csv").is_file() and (out / "summary.md").is_file()
     names = {Path(p).name for p in quick["doc"]["charts"]}
-    for fam in ("lattice", "scaling", "rod", "inverse", "estimators", "study"):
+    for fam in ("lattice", "scaling", "rod", "inverse", "estimators", "study", "stability"):
         assert f"{fam}.png" in names
         assert (out / f"{fam}.png").stat().st_size > 10_000
+    assert (out / "stability.csv").is_file()
 
 
 def test_csv_rows_are_sane(quick: dict[str, Any]) -> None:
     rows = read_csv(quick["out"] / "bench.csv")
     assert (quick["out"] / "bench.csv").read_text().splitlines()[0] == ",".join(COLUMNS)
     assert {r["family"] for r in rows} >= set(FAMILIES)
-    failed = [r for r in rows if r["status"] == "failed"]
+    # a failed cell of the stability map is a measured outcome (a method that breaks down at
+    # some noise level), not a broken bench; every other family must not fail
+    failed = [r for r in rows if r["status"] == "failed" and r["family"] != "stability"]
     assert not failed, failed
     for r in rows:
-        assert r["status"] in ("ok", "skipped")
-        if r["status"] == "skipped":
+        assert r["status"] in ("ok", "skipped", "failed")
+        if r["status"] != "ok":
             assert r["note"], r  # says why
             continue
         assert 0 < r["seconds_min"] <= r["seconds_median"] <= r["seconds_max"] < 120, r
@@ -63,12 +66,13 @@ def test_csv_rows_are_sane(quick: dict[str, Any]) -> None:
 def test_every_family_reaches_a_small_error(quick: dict[str, Any]) -> None:
     rows = [r for r in read_csv(quick["out"] / "bench.csv") if r["status"] == "ok"]
     best = {fam: min(r["error"] for r in rows if r["family"] == fam)
-            for fam in ("lattice", "rod", "inverse", "estimators", "study")}
+            for fam in ("lattice", "rod", "inverse", "estimators", "study", "stability")}
     assert best["lattice"] < 1e-8  # tip / L against the tightest Newton solve
     assert best["rod"] < 1e-8  # tip / L against the closed form
     assert best["inverse"] < 1e-4
     assert best["estimators"] < 1e-4
     assert best["study"] < 2e-3  # validation centerline RMS / L (the paper's target 0.2%)
+    assert best["stability"] < 1e-2  # law error |EI(0)/EI_interior - 1| noise-free
 
 
 def test_summary_and_baseline(quick: dict[str, Any]) -> None:

@@ -93,3 +93,23 @@ def test_bad_arguments() -> None:
         measure(lambda: None, repeats=0)
     with pytest.raises(ValueError, match="unknown bench columns"):
         row("toy", "m", speed=1.0)
+
+
+def blas_env(budget_s: float) -> list[dict[str, Any]]:
+    import os
+
+    from threadpoolctl import threadpool_info
+
+    threads = sorted({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+    return [row("toy", "env", note=f"{os.environ.get('OPENBLAS_NUM_THREADS')} {threads}")]
+
+
+def test_tasks_run_with_one_blas_thread_by_default() -> None:
+    import os
+
+    before = os.environ.get("OPENBLAS_NUM_THREADS")
+    (r,) = run_sweep([Task("toy", "env", blas_env, {}, 1.0)])
+    assert r["note"] == "1 [1]"  # in this process (threadpoolctl) and for its children (env)
+    assert os.environ.get("OPENBLAS_NUM_THREADS") == before  # restored
+    (r,) = run_sweep([Task("toy", "env", blas_env, {}, 1.0)], threads=None)
+    assert r["note"].split()[0] == str(before)

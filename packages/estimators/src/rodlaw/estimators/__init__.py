@@ -12,6 +12,7 @@ third-party distributions add more through the entry-point group ``rodlaw.estima
 from .base import from_samples
 from .hookspecs import hookimpl, hookspec
 from .law import FittedLaw
+from .output_error import OddPolynomialLaw, OutputErrorFit, fit_output_error
 from .polynomial import PolynomialEstimator
 from .registry import (
     ENTRY_POINT_GROUP,
@@ -41,6 +42,8 @@ __all__ = [
     "ExtrapolationWarning",
     "FittedLaw",
     "NotMonotoneWarning",
+    "OddPolynomialLaw",
+    "OutputErrorFit",
     "PluginFailure",
     "PluginLoadError",
     "PluginWarning",
@@ -51,6 +54,7 @@ __all__ = [
     "UnknownEstimatorError",
     "available",
     "create",
+    "fit_output_error",
     "from_samples",
     "hookimpl",
     "hookspec",

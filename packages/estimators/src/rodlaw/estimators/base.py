@@ -16,7 +16,28 @@ holds what they share:
 * model selection by cross-validation with folds grouped by load case and the
   one-standard-error rule (:mod:`rodlaw.estimators.selection`);
 * ``derivative``, ``predict_band`` (an analytic confidence band), ``to_law``;
-* :func:`from_samples`, which turns rodlaw.rod ``LawSamples`` into fit arguments.
+* :func:`from_samples`, which turns rodlaw.rod ``LawSamples`` into fit arguments;
+* the errors-in-variables option ``regress="curvature"`` (below).
+
+Errors in variables
+-------------------
+The inverse rod problem gives a moment that is nearly noise-free (the moment-arm
+identity uses only the positions and the loads) and a curvature that carries the
+noise of a double differentiation. Least squares of the moment on that noisy
+curvature (``regress="moment"``, the default) attenuates the slope: for a linear
+law the fitted stiffness is ``EI * var(kappa) / (var(kappa) + sigma_kappa^2)``,
+biased low. ``regress="curvature"`` swaps the roles: the same basis family fits
+``kappa = G(moment)`` (the noise is then in the regressand, where least squares
+expects it) and the law is its inverse ``Q = G^-1``, evaluated by a safeguarded
+Newton iteration (:class:`~rodlaw.estimators.law.FittedLaw`). ``predict``,
+``derivative`` (``1 / G'(Q)``), ``domain_`` (``(G(m_lo), G(m_hi))``, the curvature
+range of the fitted moment range), ``predict_band`` (the band of G mapped through
+the inverse to first order) and ``to_law`` keep their meaning for Q(kappa);
+``model_``, ``coef_``, ``complexity_``, ``cv_results_`` describe G, and
+``curvature_law_`` is G itself (a FittedLaw of the moment). A G that is not
+strictly increasing has no inverse: ``fit`` warns :class:`NotMonotoneWarning`,
+``monotone_`` is False, and ``predict``/``derivative``/``predict_band``/``to_law``
+raise :class:`rodlaw.rod.NotInvertibleError`.
 
 Conventions
 -----------
@@ -43,6 +64,8 @@ from scipy import linalg
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import _check_sample_weight, check_is_fitted, validate_data
 
+from rodlaw.rod import NotInvertibleError
+
 from .law import FittedLaw
 from .selection import Folds, fold_summary, make_folds, one_se_rule
 from .warnings import NotMonotoneWarning
@@ -57,6 +80,7 @@ _RANK_RTOL = 1e-11
 # exceeds _PATIENCE_FACTOR x (best + its standard error), richer ones are not evaluated
 _PATIENCE = 4
 _PATIENCE_FACTOR = 2.0
+_REGRESS = ("moment", "curvature")
 
 
 # --------------------------------------------------------------------------- bases
@@ -335,6 +359,13 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
         range (outside it the law is flagged and extended linearly, so
         extrapolation is not what the CV should judge); "all" scores every
         held-out sample.
+
+    The built-in estimators also take ``regress`` (a subclass without it behaves
+    as ``"moment"``):
+
+    regress : {"moment", "curvature"}
+        Fit the moment on the curvature, or the curvature on the moment with the
+        law as the inverse (errors in variables, see the module notes).
     """
 
     _complexity_name = "complexity"
@@ -366,6 +397,15 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.cv_scope not in ("inside", "all"):
             raise ValueError(f"cv_scope must be 'inside' or 'all', got {self.cv_scope!r}")
+        if not (isinstance(self._regress(), str) and self._regress() in _REGRESS):
+            raise ValueError(f"regress must be 'moment' or 'curvature', got {self._regress()!r}")
+
+    def _regress(self) -> Any:
+        return getattr(self, "regress", "moment")
+
+    def _inverted(self) -> bool:
+        """True after a ``regress="curvature"`` fit (the law is the inverse of ``model_``)."""
+        return getattr(self, "curvature_law_", None) is not None
 
     def _validate_fit(self, X: Any, y: Any, sample_weight: Any, groups: Any, s: Any
                       ) -> tuple[np.ndarray, ...]:
@@ -534,6 +574,12 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
         """
         X_all, y_all, w_all, groups_all, s_all = self._validate_fit(X, y, sample_weight,
                                                                     groups, s)
+        swap = self._regress() == "curvature"
+        if swap:
+            if X_all.shape[1] != 1:
+                raise ValueError(f"regress='curvature' needs one column of X (the curvature), "
+                                 f"got {X_all.shape[1]} columns")
+            X_all, y_all = y_all.reshape(-1, 1), X_all[:, 0].copy()  # kappa = G(moment)
         keep = w_all > 0
         X, y, w = X_all[keep], y_all[keep], w_all[keep]
         groups = None if groups_all is None else groups_all[keep]
@@ -565,7 +611,43 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
             candidates = feasible
         chosen, res, scheme = self._select(X, y, w, folds, candidates)
         self._finish(X, y, w, candidates, chosen, res, scheme)
+        self._set_inverse(swap)
         return self
+
+    def _set_inverse(self, swap: bool) -> None:
+        """After a ``regress="curvature"`` fit: G as a FittedLaw, Q's domain, monotonicity."""
+        if not swap:
+            self.curvature_law_ = None
+            self.monotone_ = True
+            return
+        label = f"{type(self).__name__}({self._label()}, regress='curvature')"
+        g = FittedLaw(self.model_.column_law(), self.domain_, name=f"{label} kappa(moment)",
+                      warn=False)
+        self.curvature_law_ = g
+        self.monotone_ = bool(g.monotone)
+        lo, hi = g.end_values
+        self.domain_ = (min(lo, hi), max(lo, hi))
+        if not g.monotone:
+            at = g.not_monotone_at
+            warnings.warn(
+                f"{label}: the fitted curvature(moment) is not strictly increasing (near moment "
+                f"= {at.min():.6g} .. {at.max():.6g}), so it has no inverse law Q(kappa): "
+                "predict/derivative/to_law raise NotInvertibleError; refit with a simpler model "
+                "(or odd/zero options)", NotMonotoneWarning, stacklevel=3)
+
+    def _check_invertible(self) -> FittedLaw:
+        g = self.curvature_law_
+        if not g.monotone:
+            raise NotInvertibleError(
+                f"{g.name} is not strictly increasing: the law Q(kappa) (its inverse) is not "
+                "defined; refit with a simpler model or regress='moment'")
+        return g
+
+    def _inverse_q(self, kappa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Q(kappa) and dQ/dkappa of a ``regress="curvature"`` fit, shape (n,) each."""
+        g = self._check_invertible()
+        q = np.asarray(g.curvature(kappa), dtype=float)
+        return q, 1.0 / np.asarray(g.stiffness(q), dtype=float)
 
     def _fit_candidate(self, X: np.ndarray, y: np.ndarray, w: np.ndarray, complexity: Any
                        ) -> Candidate:
@@ -626,6 +708,8 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
             Curvature (1/length).
         """
         Xv = self._validate_predict(X)
+        if self._inverted():
+            return self._inverse_q(Xv[:, 0])[0]
         return self.model_.predict(Xv)
 
     def derivative(self, kappa: Any) -> np.ndarray:
@@ -640,6 +724,8 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
         ndarray of shape (n,) for a one-column fit, else (n, k) partial derivatives.
         """
         Xv = self._validate_predict(kappa)
+        if self._inverted():
+            return self._inverse_q(Xv[:, 0])[1]
         d = self.model_.derivative(Xv)
         return d[:, 0] if self.n_features_in_ == 1 else d
 
@@ -669,12 +755,19 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
         if not (isinstance(level, int | float) and 0 < level < 1):
             raise ValueError(f"level must be a number in (0, 1), got {level!r}")
         Xv = self._validate_predict(X)
+        q = dq = None
+        if self._inverted():  # the band of kappa = G(m) at m = Q(kappa), mapped through G^-1
+            q, dq = self._inverse_q(Xv[:, 0])
+            Xv = q.reshape(-1, 1)
         own = Candidate(self.model_, self.coef_cov_, self.sigma_**2, self.dof_resid_,
                         self.complexity_)
         lower, upper = own.band(Xv, level)
         for ref in self.band_references_:
             lo2, up2 = ref.band(Xv, level)
             lower, upper = np.minimum(lower, lo2), np.maximum(upper, up2)
+        if q is not None and dq is not None:
+            g = self.model_.predict(Xv)  # a higher G means a lower Q at the same curvature
+            return q - (upper - g) * dq, q + (g - lower) * dq
         return lower, upper
 
     def to_law(self, *, strict: bool = False, warn: bool = True, name: str | None = None
@@ -700,6 +793,11 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
             raises NotInvertibleError).
         """
         check_is_fitted(self, "model_")
+        if self._inverted():
+            self._check_invertible()
+            evaluate: Any = self._inverse_q
+            label = name or f"{type(self).__name__}({self._label()}, regress='curvature')"
+            return FittedLaw(evaluate, self.domain_, name=label, strict=strict, warn=warn)
         evaluate = self.model_.column_law()
         label = name or f"{type(self).__name__}({self._label()})"
         law = FittedLaw(evaluate, self.domain_, name=label, strict=strict, warn=warn)

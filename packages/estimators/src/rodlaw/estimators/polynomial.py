@@ -113,6 +113,13 @@ class PolynomialEstimator(BasisEstimator):
         One-standard-error rule (the smallest degree within one standard error).
     cv_scope : {"inside", "all"}, default "inside"
         Score only held-out samples inside the training fold's range, or all.
+    regress : {"moment", "curvature"}, default "moment"
+        "moment": fit the moment as a function of the curvature (least squares in
+        the moment; a noisy curvature biases the stiffness low, errors in
+        variables). "curvature": fit the curvature as a function of the moment
+        with the same basis and take the law as its inverse (unbiased when the
+        noise is in the curvature; one column of X only; see
+        :class:`~rodlaw.estimators.base.BasisEstimator`).
 
     Attributes
     ----------
@@ -133,7 +140,8 @@ class PolynomialEstimator(BasisEstimator):
 
     def __init__(self, degree: int | None = None, max_degree: int = 10, kind: str = "legendre",
                  odd: bool = False, zero: bool = True, cv: Any = 5, one_se: bool = True,
-                 cv_scope: str = "inside") -> None:
+                 cv_scope: str = "inside",
+                 regress: str = "moment") -> None:
         self.degree = degree
         self.max_degree = max_degree
         self.kind = kind
@@ -142,6 +150,7 @@ class PolynomialEstimator(BasisEstimator):
         self.cv = cv
         self.one_se = one_se
         self.cv_scope = cv_scope
+        self.regress = regress
 
     def _candidates(self) -> list[int]:
         if self.kind not in _KINDS:

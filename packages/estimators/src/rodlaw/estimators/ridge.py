@@ -55,6 +55,13 @@ class RidgeEstimator(BasisEstimator):
         Orthogonal family (the penalty weights are Legendre's).
     odd, zero, cv, one_se, cv_scope :
         As for :class:`~rodlaw.estimators.polynomial.PolynomialEstimator`.
+    regress : {"moment", "curvature"}, default "moment"
+        "moment": fit the moment as a function of the curvature (least squares in
+        the moment; a noisy curvature biases the stiffness low, errors in
+        variables). "curvature": fit the curvature as a function of the moment
+        with the same basis and take the law as its inverse (unbiased when the
+        noise is in the curvature; one column of X only; see
+        :class:`~rodlaw.estimators.base.BasisEstimator`).
 
     Attributes
     ----------
@@ -73,7 +80,8 @@ class RidgeEstimator(BasisEstimator):
 
     def __init__(self, alpha: float | None = None, alphas: Any = None, degree: int = 20,
                  kind: str = "legendre", odd: bool = False, zero: bool = True, cv: Any = 5,
-                 one_se: bool = True, cv_scope: str = "inside") -> None:
+                 one_se: bool = True, cv_scope: str = "inside",
+                 regress: str = "moment") -> None:
         self.alpha = alpha
         self.alphas = alphas
         self.degree = degree
@@ -83,6 +91,7 @@ class RidgeEstimator(BasisEstimator):
         self.cv = cv
         self.one_se = one_se
         self.cv_scope = cv_scope
+        self.regress = regress
 
     # -- hooks ------------------------------------------------------------------
     def _candidates(self) -> list[float]:

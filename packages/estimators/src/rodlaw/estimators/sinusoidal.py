@@ -128,6 +128,13 @@ class SinusoidalEstimator(BasisEstimator):
         Q(0) = 0.
     cv, one_se, cv_scope :
         Model selection, as for :class:`~rodlaw.estimators.polynomial.PolynomialEstimator`.
+    regress : {"moment", "curvature"}, default "moment"
+        "moment": fit the moment as a function of the curvature (least squares in
+        the moment; a noisy curvature biases the stiffness low, errors in
+        variables). "curvature": fit the curvature as a function of the moment
+        with the same basis and take the law as its inverse (unbiased when the
+        noise is in the curvature; one column of X only; see
+        :class:`~rodlaw.estimators.base.BasisEstimator`).
 
     Attributes
     ----------
@@ -141,7 +148,8 @@ class SinusoidalEstimator(BasisEstimator):
 
     def __init__(self, n_terms: int | None = None, max_terms: int = 10, period: float = 2.0,
                  trend: bool = False, odd: bool = False, zero: bool = True, cv: Any = 5,
-                 one_se: bool = True, cv_scope: str = "inside") -> None:
+                 one_se: bool = True, cv_scope: str = "inside",
+                 regress: str = "moment") -> None:
         self.n_terms = n_terms
         self.max_terms = max_terms
         self.period = period
@@ -151,6 +159,7 @@ class SinusoidalEstimator(BasisEstimator):
         self.cv = cv
         self.one_se = one_se
         self.cv_scope = cv_scope
+        self.regress = regress
 
     def _candidates(self) -> list[int]:
         if not (isinstance(self.period, int | float) and self.period > 1 and

@@ -147,6 +147,13 @@ class SplineEstimator(BasisEstimator):
         the ends (a stiffening law). Needs an odd degree.
     odd, zero, cv, one_se, cv_scope :
         As for :class:`~rodlaw.estimators.polynomial.PolynomialEstimator`.
+    regress : {"moment", "curvature"}, default "moment"
+        "moment": fit the moment as a function of the curvature (least squares in
+        the moment; a noisy curvature biases the stiffness low, errors in
+        variables). "curvature": fit the curvature as a function of the moment
+        with the same basis and take the law as its inverse (unbiased when the
+        noise is in the curvature; one column of X only; see
+        :class:`~rodlaw.estimators.base.BasisEstimator`).
 
     Attributes
     ----------
@@ -167,7 +174,8 @@ class SplineEstimator(BasisEstimator):
     def __init__(self, n_knots: int | None = None, max_knots: int = 16, degree: int = 3,
                  knots: str = "uniform", natural: bool = False, odd: bool = False,
                  zero: bool = True, cv: Any = 5, one_se: bool = True,
-                 cv_scope: str = "inside") -> None:
+                 cv_scope: str = "inside",
+                 regress: str = "moment") -> None:
         self.n_knots = n_knots
         self.max_knots = max_knots
         self.degree = degree
@@ -178,6 +186,7 @@ class SplineEstimator(BasisEstimator):
         self.cv = cv
         self.one_se = one_se
         self.cv_scope = cv_scope
+        self.regress = regress
 
     def _size(self, degree: int, n_knots: int) -> int:
         """Basis functions per column of a spline of this degree on ``n_knots`` base knots."""

@@ -64,13 +64,15 @@ __all__ = ["InverseResult", "LawSamples", "invert_shape"]
 
 log = logging.getLogger(__name__)
 
+_REGULARIZED = ("spline", "tikhonov")
+_FILTERS = ("kalman", "gdm")  # take the noise too (fixed instead of estimated)
+_MIN_STATIONS = 5
+
 # the paper's filter-based input reconstruction, by name (rodlaw.rod.filtering)
-for _name in ("kalman", "gdm"):
+for _name in _FILTERS:
     cv.register_method(_name, partial(filtering.curvature_by_filter, method=_name),
                        takes="points")
 
-_REGULARIZED = ("spline", "tikhonov")
-_MIN_STATIONS = 5
 _LOAD_RTOL = 1e-8
 _SNAP = 1e-9
 
@@ -353,8 +355,9 @@ def invert_shape(points: Any, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
     noise : float > 0 or None
         Standard deviation of the point noise per coordinate (length units).
         Passed to ``"spline"`` / ``"tikhonov"`` for ``rule="discrepancy"`` (the
-        default rule stays REML, which did better in the tests) and used in the
-        default ``plane_tol``.
+        default rule stays REML, which did better in the tests), to ``"kalman"`` /
+        ``"gdm"`` as their measurement noise (fixed instead of estimated from the
+        data), and used in the default ``plane_tol``.
     plane_tol : float > 0 or None
         Largest RMS distance (length units) of the points from the bending plane
         for a planar shape; default ``max(0.01 * max transverse deflection,
@@ -413,7 +416,7 @@ def _invert_planar(p: np.ndarray, s: np.ndarray, s_source: str, f: np.ndarray, m
     e = np.array([0.0, ca, sa])
     nrm = np.array([0.0, -sa, ca])
     u, v = p[:, 0], p @ e
-    if noise is not None and isinstance(method, str) and method in _REGULARIZED:
+    if noise is not None and isinstance(method, str) and method in _REGULARIZED + _FILTERS:
         options = {"noise": noise, **options}
     fit = cv.estimate(s, u, v, method, nonlinear=nonlinear, **options)
     if moment_route == "arm":

@@ -560,6 +560,18 @@ def _run_study(args: argparse.Namespace, out: TextIO) -> int:
                      "failed" if failed else _pct_or_na(max(rms, default=None)),
                      "failed" if failed else _pct_or_na(max(mx, default=None)),
                      "yes" if any(v.get("extrapolated") for v in vals) else "no"))
+    oe = m.get("output_error") or {}
+    if oe.get("run"):
+        vals = oe["validation"]
+        rms = [v["centerline_rms_error"] for v in vals if v.get("centerline_rms_error")
+               is not None]
+        mx = [v["centerline_max_error"] for v in vals if v.get("centerline_max_error")
+              is not None]
+        failed = len(rms) < len(vals) or not oe["success"]
+        rows.append(("output-error", oe["family"], f"{oe['stiffness_at_zero']:.6g}",
+                     f"{100 * oe['relative_to_EI_interior']:+.3f}%",
+                     "failed" if failed else _pct_or_na(max(rms, default=None)),
+                     "failed" if failed else _pct_or_na(max(mx, default=None)), "no"))
     width = [max(len(r[j]) for r in rows) for j in range(len(header))]
     table = ["  ".join(f"{c:<{width[j]}}" for j, c in enumerate(r)).rstrip() for r in rows]
     best = "; ".join(f"validation load {i + 1}: EI {v['best_uniform']['EI'] or float('nan'):.6g}"
@@ -585,7 +597,7 @@ def _run_study(args: argparse.Namespace, out: TextIO) -> int:
 
 
 # ---------------------------------------------------------------------- bench
-_BENCH_NAMES = ("lattice", "rod", "inverse", "estimators", "study", "all")
+_BENCH_NAMES = ("lattice", "rod", "inverse", "estimators", "study", "stability", "all")
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
@@ -614,6 +626,9 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=_int_at_least("--workers", 1), default=1,
                    help="local worker processes without --scheduler (default 1: timings "
                         "do not compete for the cores)")
+    p.add_argument("--blas-threads", type=_int_at_least("--blas-threads", 0), default=1,
+                   help="BLAS threads per task (default 1: reproducible timings on a shared "
+                        "machine; 0: as the environment sets them)")
     p.add_argument("--baseline", metavar="CSV", default=None,
                    help="compare with this bench.csv (default with --quick: the baseline "
                         "shipped with rodlaw; 'none' to skip)")
@@ -648,7 +663,8 @@ def _run_bench(args: argparse.Namespace, out: TextIO) -> int:
         print(message, file=sys.stderr, flush=True)
 
     result = run_bench(args.names, out=args.out, quick=args.quick, scheduler=args.scheduler,
-                       workers=args.workers, baseline=baseline, progress=progress)
+                       workers=args.workers, baseline=baseline, progress=progress,
+                       threads=args.blas_threads or None)
     counts: dict[str, int] = {}
     for r in result.rows:
         counts[str(r.get("status"))] = counts.get(str(r.get("status")), 0) + 1

@@ -266,6 +266,37 @@ def _torsion_gj(samples: list[Any]) -> float | None:
     return gj if gj > 0 else None
 
 
+def _output_error(scene: Scene, measured: list[Any], plane: str | None,
+                  reference: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+    """Output-error estimation (``[estimators] output_error``): (fit or None, metrics entry)."""
+    family = scene.output_error
+    entry: dict[str, Any] = {"family": family}
+    why = None
+    if family == "none":
+        why = "not requested ([estimators] output_error = \"none\")"
+    elif plane is None:
+        why = "output-error estimation runs on planar scenes only"
+    elif any(ld.follower for ld in scene.calibration):
+        why = "output-error estimation needs dead calibration loads (a follower load is set)"
+    if why is not None:
+        entry.update({"run": False, "note": why})
+        return None, entry
+    from rodlaw.estimators import fit_output_error
+
+    fit = fit_output_error(family, [(m.s, m.points) for m in measured],
+                           [(m.force, m.moment) for m in measured])
+    ei0 = float(np.asarray(fit.law.stiffness(np.zeros(1)), dtype=float)[0])
+    entry.update({
+        "run": True, "params": [float(v) for v in fit.params], "stiffness_at_zero": ei0,
+        "relative_to_EI_interior": ei0 / reference["EI_interior"] - 1.0,
+        "calibration_centerline_rms_error": float(fit.centerline_rms), "nfev": int(fit.nfev),
+        "success": bool(fit.success), "message": str(fit.message),
+        "seconds": float(fit.seconds)})
+    if not fit.success:
+        log.error("output-error estimation (%s) did not converge: %s", family, fit.message)
+    return fit, entry
+
+
 # ----------------------------------------------------------------------------- 5: validate
 def _centerline_errors(c: np.ndarray, r: np.ndarray, length: float) -> np.ndarray:
     return np.linalg.norm(c - r, axis=1) / length
@@ -569,6 +600,8 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
                 fitted[name][axis], infos[name][axis] = est, info
                 log.info("%s (%s): %s", name, axis, info["chosen"])
     primary = planar_axis or ("bend2" if "bend2" in fit_axes else "bend1")
+    with timer("output_error"):
+        oe_fit, oe_entry = _output_error(scene, measured, plane, reference)
     gj = _torsion_gj(samples["twist"]) if plane is None else None
     partial: dict[str, Any] = {"scene": scene, "inverses": inverses, "estimators": fitted,
                                "primary": primary}
@@ -658,6 +691,31 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
                 row["ratio_to_best_uniform"] = (rms / best if rms is not None and best
                                                 else None)
 
+    if oe_fit is not None:  # the output-error law against the validation lattices
+        rows: list[dict[str, Any]] = []
+        with timer("validate"):
+            for ld, veq, base in zip(scene.validation, val_eqs, baselines, strict=True):
+                s, c = veq.centerline()
+                row = {"force": list(ld.force), "moment": list(ld.moment)}
+                try:
+                    sol = _predict(Rod(length=length, bending=(oe_fit.law, oe_fit.law)), ld, s)
+                except (RuntimeError, ValueError) as exc:
+                    converged = False
+                    row.update({"converged": False, "error": str(exc),
+                                "centerline_rms_error": None, "centerline_max_error": None})
+                    log.error("output-error law, validation: the rod prediction failed: %s",
+                              exc)
+                else:
+                    e = _centerline_errors(c, sol.positions, length)
+                    best = base["best_uniform"]["centerline_rms_error"]
+                    row.update({"converged": True, "centerline_rms_error": _rms(e),
+                                "centerline_max_error": float(e.max()),
+                                "ratio_to_best_uniform": _rms(e) / best if best else None})
+                rows.append(row)
+        oe_entry["validation"] = rows
+        if not oe_fit.success:
+            converged = False
+
     # 6. ground truth
     say("[5/6] ground truth: inverse samples against the lattice's sections")
     with timer("ground_truth"):
@@ -706,6 +764,7 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
                         for ld, eq, inv in zip(scene.calibration, cal_eqs, inverses,
                                                strict=True)],
         "ground_truth": truth,
+        "output_error": oe_entry,
         "torsion": ({"GJ": gj, "source": "twist samples" if gj is not None else "assumed",
                      "note": torsion_note} if plane is None else None),
         "tolerances": {"lattice_rtol": 1e-10, "rod_rtol": ROD_RTOL, "rod_atol": ROD_ATOL,

@@ -427,6 +427,17 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
                          f"{100 * r['centerline_max_error']:.4f}%",
                          f"{100 * r['tip_error']:.4f}%", _g(r.get("ratio_to_best_uniform"), 3),
                          r.get("model", ""), ext_text])
+        oe = metrics.get("output_error") or {}
+        if oe.get("run"):
+            r = oe["validation"][i]
+            label = (f"output-error ({oe['family']}, EI(0) = {oe['stiffness_at_zero']:.6g}, "
+                     "fitted through the forward solver)")
+            if r.get("converged"):
+                rows.append([label, f"{100 * r['centerline_rms_error']:.4f}%",
+                             f"{100 * r['centerline_max_error']:.4f}%", "",
+                             _g(r.get("ratio_to_best_uniform"), 3), base["model"], ""])
+            else:
+                rows.append([label, "failed", "", "", "", "", r.get("error", "")])
         if bu["centerline_rms_error"] is None:
             rows.append(["uniform laws (best and homogenized)", "failed", "", "", "", "",
                          bu.get("error", "")])
@@ -456,6 +467,25 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
                   f"{lat_sum['iterations']} Newton iterations in {lat_sum['load_steps']} load "
                   f"step(s); tip displacement "
                   f"({', '.join(f'{v:.6g}' for v in lat_sum['tip_displacement'])}).", ""]
+
+    oe = metrics.get("output_error") or {}
+    if oe:
+        lines += ["## Output-error estimation", ""]
+        if oe.get("run"):
+            lines += [
+                f"The {oe['family']} law family fitted by minimizing the calibration "
+                "centerlines' misfit through the forward rod solver (no curvature, no "
+                "differentiation of the data): parameters "
+                f"{', '.join(f'{v:.6g}' for v in oe['params'])}, EI(0) = "
+                f"{oe['stiffness_at_zero']:.6g} ({100 * oe['relative_to_EI_interior']:+.3f}% "
+                f"of EI_interior), calibration misfit RMS "
+                f"{100 * oe['calibration_centerline_rms_error']:.4f}% of L, {oe['nfev']} "
+                f"forward evaluations, {oe['seconds']:.3g} s, "
+                + ("converged." if oe["success"] else f"NOT converged: {oe['message']}."),
+                "Its validation errors are in the tables above."]
+        else:
+            lines += [f"Not run: {oe.get('note', '')}."]
+        lines += [""]
 
     gt = metrics.get("ground_truth") or {}
     if gt:

@@ -37,6 +37,9 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     #                           # symmetric), for the estimators that take the option
     # clamp_cells = 0           # default 0: leave the samples within this many cells of the
     #                           # clamp (its boundary layer) out of the fits
+    # output_error = "linear"   # default "linear": also fit the law through the forward
+    #                           # solver (rodlaw.estimators.fit_output_error); "cubic",
+    #                           # "quintic" or "none"
 
 ``[measurement] stations`` measures the centerline (and frames) at fewer stations than the
 lattice has layers: ``stations = n`` keeps every ``cells / (n - 1)``-th station, the clamp and
@@ -353,6 +356,13 @@ class Scene:
         0: all). The clamp is a boundary layer of the lattice, and the section-frame
         curvature feels it more than the centerline does: with ``frames = true`` one or two
         cells are worth leaving out. At least 5 samples per load case must remain.
+    output_error : {"linear", "cubic", "quintic", "none"}
+        Output-error estimation beside the sample-based estimators: the law family whose
+        parameters are fitted by minimising the calibration centerlines' misfit through the
+        forward rod solver (:func:`rodlaw.estimators.fit_output_error`; no differentiation
+        of the data). Default ``"linear"`` (one parameter, closed-form solves: ~20 ms); a
+        cubic costs ~0.6 s on the paper scene, a quintic ~2 s. Planar scenes with dead
+        calibration loads only (otherwise it is skipped, and the metrics say why).
     source : str
         Where the scene came from (``"builtin:paper"``, a path, or ``"python"``).
     """
@@ -365,6 +375,7 @@ class Scene:
     estimators: tuple[str, ...] = DEFAULT_ESTIMATORS
     odd: bool = True
     clamp_cells: int = 0
+    output_error: str = "linear"
     source: str = field(default="python", compare=False)
 
     def __post_init__(self) -> None:
@@ -400,6 +411,10 @@ class Scene:
                              f"(at least 5 of the {self.lattice.cells + 1} stations must remain "
                              f"for the fits), got {cc}")
         object.__setattr__(self, "clamp_cells", cc)
+        if self.output_error not in OUTPUT_ERROR_FAMILIES:
+            raise SceneError(f"[estimators] output_error must be one of "
+                             f"{', '.join(map(repr, OUTPUT_ERROR_FAMILIES))}, got "
+                             f"{self.output_error!r}")
         self._check_stations()
         if self.measurement.frames is False:
             bad = [i + 1 for i, ld in enumerate(self.calibration) if not ld.planes]
@@ -475,7 +490,8 @@ class Scene:
             "validation": [ld.to_dict() for ld in self.validation],
             "measurement": self.measurement.to_dict(),
             "estimators": {"use": list(self.estimators), "odd": self.odd,
-                           "clamp_cells": self.clamp_cells},
+                           "clamp_cells": self.clamp_cells,
+                           "output_error": self.output_error},
         }
 
     @classmethod
@@ -511,7 +527,9 @@ _TOP = ("name", "lattice", "calibration", "validation", "measurement", "estimato
 _LATTICE = ("cells", "section", "spacing", "stiffness", "profile")
 _LOAD = ("force", "moment", "follower")
 _MEASUREMENT = ("noise", "seed", "frames", "stations")
-_ESTIMATORS = ("use", "odd", "clamp_cells")
+_ESTIMATORS = ("use", "odd", "clamp_cells", "output_error")
+#: Law families of ``[estimators] output_error`` ("none": not run).
+OUTPUT_ERROR_FAMILIES = ("linear", "cubic", "quintic", "none")
 
 
 def _lattice_values(table: Mapping[str, Any]) -> dict[str, Any]:
@@ -606,6 +624,7 @@ def _parse_scene(data: Mapping[str, Any], *, name: str | None, source: str,
     return Scene(name=scene_name, lattice=lattice, calibration=calibration,
                  validation=validation, measurement=measurement, estimators=tuple(use),
                  odd=est.get("odd", True), clamp_cells=est.get("clamp_cells", 0),
+                 output_error=est.get("output_error", "linear"),
                  source=source)
 
 

@@ -27,6 +27,10 @@ The families and what they sweep (modules of this package):
     Estimator x complexity x noise: fit time against law error and validation error.
 ``study``
     Noise level and number of measured stations against validation error and total time.
+``stability``
+    The stability map: noise level x method (curvature method x estimator, and the
+    errors-in-variables and output-error variants) -> law error and validation error
+    (:mod:`.stability`: ``stability.png``, ``stability.csv``).
 """
 
 from __future__ import annotations
@@ -48,6 +52,7 @@ BENCHES: dict[str, tuple[tuple[str, str], ...]] = {
     "inverse": (("inverse", "tasks"),),
     "estimators": (("estimators", "tasks"),),
     "study": (("study", "tasks"),),
+    "stability": (("stability", "tasks"),),
 }
 
 
@@ -105,8 +110,8 @@ def bench_tasks(names: Sequence[str], quick: bool) -> list[Task]:
 
 def run_bench(names: Sequence[str] = ("all",), out: str | Path = "bench-out",
               quick: bool = False, *, scheduler: Any = None, workers: int = 1,
-              baseline: str | Path | None = None, progress: Callable[[str], None] | None = None
-              ) -> BenchResult:
+              baseline: str | Path | None = None, progress: Callable[[str], None] | None = None,
+              threads: int | None = 1) -> BenchResult:
     """Run benches, write ``bench.csv``, one chart per family and ``summary.md`` into ``out``.
 
     Parameters
@@ -126,6 +131,9 @@ def run_bench(names: Sequence[str] = ("all",), out: str | Path = "bench-out",
         A previous ``bench.csv`` to compare with (accuracy checked, time advisory).
     progress : callable, optional
         Receives one line per finished task.
+    threads : int or None
+        BLAS threads per task (default 1: reproducible timings on a shared machine; None:
+        as the environment sets them).
     """
     import time
 
@@ -134,7 +142,8 @@ def run_bench(names: Sequence[str] = ("all",), out: str | Path = "bench-out",
 
     t0 = time.perf_counter()
     tasks = bench_tasks(names, quick)
-    rows = run_sweep(tasks, scheduler=scheduler, workers=workers, progress=progress)
+    rows = run_sweep(tasks, scheduler=scheduler, workers=workers, progress=progress,
+                     threads=threads)
     comparison = None
     if baseline is not None:
         from .core import read_csv

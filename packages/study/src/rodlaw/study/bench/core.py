@@ -30,12 +30,13 @@ import statistics
 import tempfile
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["COLUMNS", "Task", "Timing", "measure", "read_csv", "row", "run_task",
+__all__ = ["COLUMNS", "Task", "Timing", "blas_threads", "measure", "read_csv", "row", "run_task",
            "skipped", "write_csv_atomic"]
 
 log = logging.getLogger("rodlaw.study.bench")
@@ -151,11 +152,46 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def run_task(task: Task) -> list[dict[str, Any]]:
-    """Run one task; an exception becomes a ``failed`` row (a sweep never dies of one task)."""
+#: Environment variables that cap the BLAS / OpenMP threads of child processes.
+_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def blas_threads(n: int | None) -> Iterator[None]:
+    """Cap BLAS threads at ``n`` in this process (threadpoolctl) and in the child processes it
+    starts (environment), then restore; ``None`` leaves them as they are.
+
+    On a shared 2-core machine a threaded BLAS competes with the other core's load and makes
+    timings erratic (solves measured 5-100x slower); the bench runs single-threaded by
+    default so that its numbers are reproducible.
+    """
+    if n is None:
+        yield
+        return
+    from threadpoolctl import threadpool_limits  # a dependency of scikit-learn
+
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: str(n) for k in _THREAD_VARS})
+    try:
+        with threadpool_limits(limits=n):
+            yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def run_task(task: Task, threads: int | None = 1) -> list[dict[str, Any]]:
+    """Run one task; an exception becomes a ``failed`` row (a sweep never dies of one task).
+
+    ``threads`` caps the BLAS threads while it runs (:func:`blas_threads`; default 1).
+    """
     t0 = time.perf_counter()
     try:
-        rows = list(task.fn(budget_s=task.budget_s, **task.kwargs))
+        with blas_threads(threads):
+            rows = list(task.fn(budget_s=task.budget_s, **task.kwargs))
     except Exception as exc:  # reported in the results, with the traceback logged
         log.warning("bench task %s/%s failed: %s", task.family, task.name, exc)
         log.debug("%s", traceback.format_exc())

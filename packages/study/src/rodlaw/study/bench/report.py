@@ -133,6 +133,14 @@ def _charts(rows: Sequence[Mapping[str, Any]], out: Path) -> list[Path]:
             if measured:
                 paths.append(chart(measured, out / "scaling.png"))
             continue
+        if fam == "stability":
+            from .stability import chart as stability_chart
+            from .stability import write_map_csv
+
+            if any(r.get("knob") == "noise" for r in here):
+                write_map_csv(here, out / "stability.csv")
+                paths.append(stability_chart(here, out / "stability.png"))
+            continue
         measured = [r for r in ok_rows(here) if r.get("error") is not None]
         if not measured:
             continue
@@ -177,6 +185,10 @@ def _summary(rows: Sequence[Mapping[str, Any]], quick: bool, seconds: float,
             lines += _scaling_lines(here)
         elif fam == "peers":
             lines += _peer_lines(here)
+        elif fam == "stability":
+            from .stability import summary_lines
+
+            lines += summary_lines(here)
         else:
             table = []
             for case in dict.fromkeys(str(r.get("case") or "") for r in here):

@@ -36,7 +36,8 @@ def _say(progress: Progress | None) -> Progress:
 
 
 def run_sweep(tasks: Sequence[Task], *, scheduler: Any = None, workers: int = 1,
-              progress: Progress | None = None) -> list[dict[str, Any]]:
+              progress: Progress | None = None, threads: int | None = 1
+              ) -> list[dict[str, Any]]:
     """Run the tasks as Dask tasks and return their rows, in task order.
 
     Parameters
@@ -50,6 +51,8 @@ def run_sweep(tasks: Sequence[Task], *, scheduler: Any = None, workers: int = 1,
         Ignored with ``scheduler``.
     progress : callable, optional
         Called with one line per finished task (``"[3/12] rod: shooting rtol sweep (1.2 s)"``).
+    threads : int or None
+        BLAS threads of each task (:func:`~.core.blas_threads`; default 1, None: unchanged).
 
     Raises
     ------
@@ -66,8 +69,8 @@ def run_sweep(tasks: Sequence[Task], *, scheduler: Any = None, workers: int = 1,
     if not tasks:
         return []
     if scheduler is not None:
-        return _distributed(tasks, scheduler, say)
-    return _local(tasks, workers, say)
+        return _distributed(tasks, scheduler, say, threads)
+    return _local(tasks, workers, say, threads)
 
 
 def _line(done: int, total: int, task: Task, seconds: float, rows: list[dict[str, Any]]
@@ -78,7 +81,8 @@ def _line(done: int, total: int, task: Task, seconds: float, rows: list[dict[str
     return f"[{done}/{total}] {task.family}: {task.name} ({seconds:.1f} s{extra})"
 
 
-def _local(tasks: list[Task], workers: int, say: Progress) -> list[dict[str, Any]]:
+def _local(tasks: list[Task], workers: int, say: Progress, threads: int | None
+           ) -> list[dict[str, Any]]:
     import dask
     from dask.callbacks import Callback
 
@@ -86,7 +90,7 @@ def _local(tasks: list[Task], workers: int, say: Progress) -> list[dict[str, Any
     names = {}
     delayed = []
     for i, task in enumerate(tasks):
-        d = dask.delayed(run_task, pure=False, name=f"rodlaw-bench-{i}")(task)
+        d = dask.delayed(run_task, pure=False, name=f"rodlaw-bench-{i}")(task, threads)
         names[d.key] = task
         delayed.append(d)
     started: dict[Any, float] = {}
@@ -111,7 +115,8 @@ def _local(tasks: list[Task], workers: int, say: Progress) -> list[dict[str, Any
     return [r for rows in results for r in rows]
 
 
-def _distributed(tasks: list[Task], scheduler: Any, say: Progress) -> list[dict[str, Any]]:
+def _distributed(tasks: list[Task], scheduler: Any, say: Progress, threads: int | None
+                 ) -> list[dict[str, Any]]:
     from distributed import Client, as_completed
 
     own = False
@@ -125,7 +130,7 @@ def _distributed(tasks: list[Task], scheduler: Any, say: Progress) -> list[dict[
                          f"(e.g. 'tcp://127.0.0.1:8786') or a Client, got {scheduler!r}")
     try:
         t0 = time.perf_counter()
-        futures = [client.submit(run_task, task, pure=False, key=f"rodlaw-bench-{i}")
+        futures = [client.submit(run_task, task, threads, pure=False, key=f"rodlaw-bench-{i}")
                    for i, task in enumerate(tasks)]
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[list[dict[str, Any]] | None] = [None] * len(tasks)
