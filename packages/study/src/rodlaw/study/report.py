@@ -604,34 +604,23 @@ def draw(jobs: Sequence[tuple[str, dict[str, Any]]]) -> list[str]:
     return written
 
 
-def _warm_up(folder: str | None = None) -> None:
-    """Import what the charts use and draw both kinds on synthetic data of the study's form.
-
-    The helper does this while the study computes: the fonts, mathtext labels, tick labels
-    and the layout code are then loaded when the study's own charts arrive (about a third
-    of a chart's drawing time). ``folder`` receives the warm-up PNGs (default: memory only).
-    """
+def _warm_up() -> None:
+    """Import what the charts use and draw a small figure with text (loads the fonts)."""
     import io
 
     import scipy.interpolate  # noqa: F401  (centerline_chart)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    from rodlaw.viz import centerline_chart, law_chart
+    import rodlaw.viz.charts  # noqa: F401
 
-    k = np.linspace(0.0, 0.07, 31)
-    q = 1.25 * k
-    kt = np.linspace(-0.05, 0.12, _GRID)
-    fits = {name: TabulatedFit(kt, c * kt, c * kt - 1e-4, c * kt + 1e-4, (0.0, 0.07), "warm-up")
-            for name, c in (("a", 1.25), ("b", 1.251))}
-    s = np.linspace(0.0, 30.0, 31)
-    x = s - 1e-3 * s**2
-    pts = np.stack([x, 1e-3 * s**2, 0.0 * s], axis=1)
-    rods = {name: (s, pts + np.array([0.0, d, 0.0])) for name, d in (("a", 1e-3), ("b", -2e-3))}
-    for fig in (law_chart(samples={"calibration 1": (k, q)}, estimators=fits, title="warm-up"),
-                centerline_chart((s, pts), rods, title="warm-up")):
-        fig.savefig(io.BytesIO() if folder is None else os.path.join(folder, "warm-up.png"),
-                    format="png", dpi=fig.dpi)
-        with contextlib.suppress(Exception):
-            fig.clear()
+    fig = Figure(figsize=(2, 2), dpi=50, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax.plot([0, 1], [0, 1], label=r"$\kappa$ warm-up")
+    ax.legend()
+    ax.set_xlabel("x")
+    fig.savefig(io.BytesIO(), format="png")
 
 
 def serve() -> None:  # pragma: no cover - runs in the helper process
