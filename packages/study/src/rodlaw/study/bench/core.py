@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["COLUMNS", "Task", "Timing", "blas_threads", "measure", "read_csv", "row", "run_task",
-           "skipped", "write_csv_atomic"]
+           "skipped", "write_csv_atomic", "write_text_atomic"]
 
 log = logging.getLogger("rodlaw.study.bench")
 
@@ -224,10 +224,16 @@ def write_csv_atomic(path: str | os.PathLike[str], rows: Iterable[Mapping[str, A
     w.writerow(COLUMNS)
     for r in rows:
         w.writerow([_cell(r.get(c)) for c in COLUMNS])
+    return write_text_atomic(p, buf.getvalue())
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` (UTF-8) through a temporary file in the same folder and a rename."""
+    p = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(buf.getvalue())
+            fh.write(text)
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -24,7 +24,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .core import key, ok_rows, write_csv_atomic
+from .core import key, ok_rows, write_csv_atomic, write_text_atomic
 
 __all__ = ["ACCURACY_ATOL", "ACCURACY_RTOL", "best_points", "budgets", "compare",
            "write_report"]
@@ -272,10 +272,7 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, *, quick: bool,
     csv = write_csv_atomic(out / "bench.csv", rows)
     charts = _charts(rows, out)
     text = _summary(rows, quick, seconds, comparison, charts)
-    summary = out / "summary.md"
-    tmp = out / ".summary.md.tmp"
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(summary)
+    summary = write_text_atomic(out / "summary.md", text)
     return BenchResult(rows=list(rows), out=out, csv=csv, summary=summary, charts=charts,
                        comparison=dict(comparison) if comparison is not None else None,
                        seconds=seconds)

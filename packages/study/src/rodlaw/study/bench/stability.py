@@ -60,7 +60,6 @@ import logging
 import math
 import os
 import statistics
-import tempfile
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -71,7 +70,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .core import Task, Timing, measure, row, skipped
+from .core import Task, Timing, measure, row, skipped, write_text_atomic
 from .rod import Clock, join_notes, sci
 
 __all__ = ["CURVATURES", "FAMILY", "NOISES", "chart", "estimate", "map_cells", "noise_case",
@@ -512,15 +511,7 @@ def write_map_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str
             w.writerow((m, repr(nz), *("" if c is None or c.error is None else repr(c.error)
                                        for c in (law, val)),
                         *("" if c is None else c.status for c in (law, val))))
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(buf.getvalue())
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    p = write_text_atomic(path, buf.getvalue())
     log.info("wrote %s", p)
     return p
 
