@@ -516,14 +516,13 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
     def _feasible(self, candidates: list[Any], k: int, n_min: int) -> list[Any]:
         return [c for c in candidates if self._params_of(c, k) <= n_min - 1]
 
-    def _select(self, X: np.ndarray, y: np.ndarray, w: np.ndarray, folds: Folds | None,
-                candidates: list[Any]) -> tuple[int, dict[str, np.ndarray], str]:
-        """Cross-validate the candidates; (chosen index, cv_results_ dict, scheme)."""
-        if folds is None:
-            res = {"complexity": np.asarray(candidates), "mean_cv_error": np.full(1, np.nan),
-                   "std_error": np.full(1, np.nan), "chosen": np.ones(1, dtype=bool),
-                   "fold_errors": np.full((1, 0), np.nan), "evaluated": np.zeros(1, dtype=bool)}
-            return 0, res, "fixed by the user (no cross-validation)"
+    def _scored_folds(self, X: np.ndarray, w: np.ndarray, folds: Folds
+                      ) -> tuple[list[tuple[np.ndarray, np.ndarray, np.ndarray]], str]:
+        """The folds' (train, scored test, test weights) and the CV scheme's description.
+
+        With ``cv_scope="inside"`` only held-out samples inside the training fold's range are
+        scored; when fewer than two folds keep any, every held-out sample is scored instead.
+        """
         scheme = folds.scheme
         scored = self._scored(X, w, folds)
         n_scored = sum(t.size > 0 for _, t, _ in scored)
@@ -533,6 +532,17 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
         elif n_scored < len(scored):
             scheme += (f"; {len(scored) - n_scored} fold(s) with no held-out sample inside the "
                        "training range not scored")
+        return scored, scheme
+
+    def _select(self, X: np.ndarray, y: np.ndarray, w: np.ndarray, folds: Folds | None,
+                candidates: list[Any]) -> tuple[int, dict[str, np.ndarray], str]:
+        """Cross-validate the candidates; (chosen index, cv_results_ dict, scheme)."""
+        if folds is None:
+            res = {"complexity": np.asarray(candidates), "mean_cv_error": np.full(1, np.nan),
+                   "std_error": np.full(1, np.nan), "chosen": np.ones(1, dtype=bool),
+                   "fold_errors": np.full((1, 0), np.nan), "evaluated": np.zeros(1, dtype=bool)}
+            return 0, res, "fixed by the user (no cross-validation)"
+        scored, scheme = self._scored_folds(X, w, folds)
         err = self._fold_errors(X, y, w, candidates, scored)
         mean, se = fold_summary(err)
         evaluated = ~np.all(np.isnan(err), axis=1) if err.shape[1] else np.ones(len(err), bool)

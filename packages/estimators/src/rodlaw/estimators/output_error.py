@@ -54,6 +54,7 @@ from rodlaw.rod import (
     check_law,
     invert_shape,
     solve_forward,
+    vector3,
 )
 
 __all__ = ["FAMILIES", "OddPolynomialLaw", "OutputErrorFit", "fit_output_error"]
@@ -205,16 +206,6 @@ class _Shape:
     length: float
 
 
-def _vector3(v: Any, name: str) -> np.ndarray:
-    try:
-        a = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a 3-vector of numbers, got {v!r}") from None
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be a finite 3-vector, got {v!r}")
-    return a
-
-
 def _check_shapes(shapes: Any, loads: Any) -> list[_Shape]:
     shapes, loads = list(shapes), list(loads)
     if not shapes:
@@ -243,8 +234,8 @@ def _check_shapes(shapes: Any, loads: Any) -> list[_Shape]:
             raise ValueError(f"shapes[{i}]: s and points must be finite (no NaN or infinity)")
         if np.any(np.diff(s) <= 0) or abs(s[0]) > 1e-12 * s[-1]:
             raise ValueError(f"shapes[{i}]: s must start at 0 (the clamp) and increase strictly")
-        out.append(_Shape(s - s[0], p - p[0], _vector3(f_raw, f"loads[{i}] force"),
-                          _vector3(m_raw, f"loads[{i}] moment"), float(s[-1] - s[0])))
+        out.append(_Shape(s - s[0], p - p[0], vector3(f_raw, f"loads[{i}] force"),
+                          vector3(m_raw, f"loads[{i}] moment"), float(s[-1] - s[0])))
     return out
 
 

@@ -167,15 +167,7 @@ class RidgeEstimator(BasisEstimator):
                    "chosen": np.ones(1, dtype=bool), "fold_errors": np.full((1, 0), np.nan),
                    "evaluated": np.zeros(1, dtype=bool)}
             return 0, res, "fixed by the user (no cross-validation)"
-        scored = self._scored(X, w, folds)
-        scheme = folds.scheme
-        n_scored = sum(t.size > 0 for _, t, _ in scored)
-        if n_scored < min(2, len(scored)) and self.cv_scope == "inside":
-            scored = [(tr, te, w[te]) for tr, te in folds.splits]
-            scheme += "; too few held-out samples inside the training ranges, so all scored"
-        elif n_scored < len(scored):
-            scheme += (f"; {len(scored) - n_scored} fold(s) with no held-out sample inside the "
-                       "training range not scored")
+        scored, scheme = self._scored_folds(X, w, folds)
         err = np.full((len(candidates), len(scored)), np.nan)
         partition = is_partition(folds.splits, X.shape[0])
         fold_ok = [self._unpenalized_ok(A[tr], w[tr], pen) for tr, _, _ in scored]

@@ -7,6 +7,7 @@ which. Inverse: :func:`invert_shape` turns a measured centerline (and section fr
 known tip loads into curvature-moment samples per deformation mode (:class:`LawSamples`).
 """
 
+from ._checks import vector3
 from .collocation import CollocationError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
 from .inverse import InverseResult, LawSamples, invert_shape
@@ -38,4 +39,5 @@ __all__ = [
     "solve_forward",
     "solve_planar",
     "solve_spatial",
+    "vector3",
 ]

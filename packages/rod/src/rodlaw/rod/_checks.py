@@ -8,7 +8,11 @@ import numpy as np
 
 
 def vector3(value: Any, name: str) -> np.ndarray:
-    """``value`` as a float array of shape (3,); ValueError naming ``name`` otherwise."""
+    """``value`` as a float array of shape (3,); ValueError naming ``name`` otherwise.
+
+    The check every rodlaw function taking a force, moment or point applies (public as
+    ``rodlaw.rod.vector3`` so that the other packages give the same message).
+    """
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

@@ -667,16 +667,6 @@ def clamp_frame(points: Any, *, tangent: Any = None, tangent_tol: float = 1e-4) 
 
 
 # ============================================================================ estimating
-def _vector3(value: Any, name: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be 3 finite numbers (x, y, z), got {value!r}") from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be 3 finite numbers (x, y, z), got {value!r}")
-    return arr
-
-
 def _plain(obj: Any) -> Any:
     """JSON-ready copy: numpy scalars and arrays to Python, non-finite floats to None."""
     if isinstance(obj, dict):
@@ -842,8 +832,10 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
     """
     start = time.perf_counter()
     label = source or "points"
-    f_file = _vector3(force, "force")
-    m_file = _vector3(moment, "moment")
+    from rodlaw.rod import vector3
+
+    f_file = vector3(force, "force")
+    m_file = vector3(moment, "moment")
     if estimator is not None and not isinstance(estimator, str):
         raise ValueError(f"estimator must be a registered name or None (auto), got "
                          f"{estimator!r}")
