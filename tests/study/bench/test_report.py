@@ -8,7 +8,13 @@ from pathlib import Path
 import pytest
 
 from rodlaw.study.bench.core import COLUMNS, read_csv, row, skipped, write_csv_atomic
-from rodlaw.study.bench.report import best_points, budgets, compare, write_report
+from rodlaw.study.bench.report import (
+    ACCURACY_FLOOR,
+    best_points,
+    budgets,
+    compare,
+    write_report,
+)
 
 
 def rows() -> list[dict]:
@@ -48,12 +54,30 @@ def test_compare_checks_accuracy_and_reports_time() -> None:
         if r.get("seconds_median"):
             r["seconds_median"] *= 2
     new.append(row("toy", "fresh", "case A", seconds_median=1.0, error=0.1))
-    c = compare(new, base)
+    c = compare(new, base, floor=1e-12)  # the 1e-8 row is above this floor
     assert c["matched"] == 4
     assert [e["key"] for e in c["worse"]] == ["toy | fast | case A | rtol | 1e-4"]
     assert [e["key"] for e in c["better"]] == ["toy | slow | case A | rtol | 1e-8"]
     assert c["time_ratio_median"] == pytest.approx(2.0)
     assert c["new"] == ["toy | fresh | case A"] and c["missing"] == []
+
+
+def test_compare_treats_round_off_as_equal() -> None:
+    """Errors below the floor differ between CPUs and BLAS builds: never worse or better."""
+    def one(error: float) -> list[dict]:
+        return [row("inverse", "tikhonov", "noise-free", knob="rule", value="lcurve",
+                    seconds_median=1e-3, error=error, error_measure="kappa RMS / range")]
+
+    # measured on two machines: 4.8e-9 on the one that wrote the baseline, 9.1e-9 on another
+    for base, new in ((4.8e-9, 9.1e-9), (1.3e-9, 3.5e-9), (1e-15, 9e-9), (9e-9, 1e-15)):
+        c = compare(one(new), one(base))
+        assert c["worse"] == [] and c["better"] == [], (base, new)
+    # above the floor the rule still bites, also from a baseline below the floor
+    assert len(compare(one(1e-6), one(1e-9))["worse"]) == 1
+    assert len(compare(one(1e-9), one(1e-6))["better"]) == 1
+    assert len(compare(one(1.4e-6), one(1e-6))["worse"]) == 0
+    assert len(compare(one(1.6e-6), one(1e-6))["worse"]) == 1
+    assert compare(one(1e-9), one(1e-9))["floor"] == ACCURACY_FLOOR
 
 
 def test_csv_round_trip(tmp_path: Path) -> None:

@@ -9,10 +9,13 @@
   differences, the scaling exponents, what was skipped or failed and why, and the change
   against the baseline.
 
-:func:`compare` matches rows by (family, method, case, knob, value). Accuracy: a row is
-*worse* when its error grew beyond ``rtol`` relative and ``atol`` absolute
-(``new > base * (1 + rtol) + atol``), *better* when it shrank as much; time changes are
-reported as ratios, advisory only.
+:func:`compare` matches rows by (family, method, case, knob, value). Accuracy: every bench
+error is relative to its quantity's scale (``/ L``, ``/ range``), and errors below
+:data:`ACCURACY_FLOOR` are at the round-off level, where CPUs and BLAS builds differ (a
+noise-free Tikhonov inverse's 4.8e-9 on one machine is 9.1e-9 on another): they are compared
+as equal. Above the floor a row is *worse* when its error grew beyond ``rtol`` relative
+(``new > max(base, floor) * (1 + rtol) + atol``), *better* when it shrank as much; time changes
+are reported as ratios, advisory only.
 """
 
 from __future__ import annotations
@@ -26,13 +29,15 @@ from typing import Any
 
 from .core import key, ok_rows, write_csv_atomic, write_text_atomic
 
-__all__ = ["ACCURACY_ATOL", "ACCURACY_RTOL", "best_points", "budgets", "compare",
+__all__ = ["ACCURACY_ATOL", "ACCURACY_FLOOR", "ACCURACY_RTOL", "best_points", "budgets", "compare",
            "write_report"]
 
 log = logging.getLogger("rodlaw.study.bench")
 
-#: An error is worse than the baseline's beyond ``base * (1 + RTOL) + ATOL``.
+#: An error is worse than the baseline's beyond ``max(base, FLOOR) * (1 + RTOL) + ATOL``.
 ACCURACY_RTOL, ACCURACY_ATOL = 0.5, 1e-13
+#: Relative errors below this are round-off and machine-dependent: compared as equal.
+ACCURACY_FLOOR = 1e-8
 
 
 # ----------------------------------------------------------------------------- analysis
@@ -73,8 +78,12 @@ def best_points(rows: Sequence[Mapping[str, Any]], limits: Sequence[float]
 
 
 def compare(new: Sequence[Mapping[str, Any]], base: Sequence[Mapping[str, Any]], *,
-            rtol: float = ACCURACY_RTOL, atol: float = ACCURACY_ATOL) -> dict[str, Any]:
+            rtol: float = ACCURACY_RTOL, atol: float = ACCURACY_ATOL,
+            floor: float = ACCURACY_FLOOR) -> dict[str, Any]:
     """The change of ``new`` against ``base`` (rows matched by :func:`~.core.key`).
+
+    Errors are compared above ``floor`` only: two errors both below it are equal, and an
+    error below it is never worse or better than one that stays within ``rtol`` of the floor.
 
     Returns
     -------
@@ -94,9 +103,10 @@ def compare(new: Sequence[Mapping[str, Any]], base: Sequence[Mapping[str, Any]],
         if isinstance(ea, float | int) and isinstance(eb, float | int) \
                 and math.isfinite(ea) and math.isfinite(eb):
             entry = {"key": " | ".join(x for x in k if x), "base": float(ea), "new": float(eb)}
-            if eb > ea * (1 + rtol) + atol:
+            fa, fb = max(float(ea), floor), max(float(eb), floor)
+            if fb > fa * (1 + rtol) + atol:
                 worse.append(entry)
-            elif ea > eb * (1 + rtol) + atol:
+            elif fa > fb * (1 + rtol) + atol:
                 better.append(entry)
         ta, tb = a[k].get("seconds_median"), b[k].get("seconds_median")
         if isinstance(ta, float | int) and isinstance(tb, float | int) and ta > 0 and tb > 0:
@@ -109,7 +119,7 @@ def compare(new: Sequence[Mapping[str, Any]], base: Sequence[Mapping[str, Any]],
         "new": sorted(" | ".join(x for x in k if x) for k in b.keys() - a.keys()),
         "time_ratio_median": statistics.median(ratios.values()) if ratios else None,
         "time_ratios": ratios,
-        "rtol": rtol, "atol": atol,
+        "rtol": rtol, "atol": atol, "floor": floor,
     }
 
 
@@ -241,8 +251,9 @@ def _peer_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
 def _comparison_lines(c: Mapping[str, Any]) -> list[str]:
     lines = ["## Against the baseline", "",
              f"{c['matched']} rows matched. Accuracy (checked; worse means the error grew by "
-             f"more than {c['rtol']:.0%} + {c['atol']:g}): {len(c['worse'])} worse, "
-             f"{len(c['better'])} better."]
+             f"more than {c['rtol']:.0%} + {c['atol']:g}; errors below {c.get('floor', 0):g} "
+             f"are round-off, machine-dependent, and compared as equal): "
+             f"{len(c['worse'])} worse, {len(c['better'])} better."]
     if c.get("time_ratio_median") is not None:
         lines.append(f"Time (advisory, machines differ): the median ratio now / baseline is "
                      f"{c['time_ratio_median']:.2f}.")
