@@ -12,7 +12,7 @@ from importlib.metadata import PackageNotFoundError, version
 from .assembly import Assembler, Tangent
 from .continuation import ArcLength, LoadStepping
 from .equilibrium import Equilibrium
-from .errors import ConvergenceError, LatticeWarning
+from .errors import ConvergenceError, LargeStrainWarning, LatticeWarning
 from .geometry import FAMILIES, Lattice
 from .linsolve import (
     BandedSolver,
@@ -35,7 +35,7 @@ from .sections import (
     section_resultants,
 )
 from .solve import METHODS, solve_static
-from .springs import CubicSpring, LinearSpring, SpringLaw
+from .springs import DEFAULT_STRAIN_RANGE, CubicSpring, LinearSpring, SpringLaw, law_strain_range
 from .stiffness import stiffness_references
 
 try:
@@ -44,6 +44,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0"
 
 __all__ = [
+    "DEFAULT_STRAIN_RANGE",
     "FAMILIES",
     "METHODS",
     "ArcLength",
@@ -54,6 +55,7 @@ __all__ = [
     "CubicSpring",
     "Equilibrium",
     "Factorization",
+    "LargeStrainWarning",
     "Lattice",
     "LatticeWarning",
     "LinearSolver",
@@ -73,6 +75,7 @@ __all__ = [
     "__version__",
     "best_fit_rotation",
     "centerline",
+    "law_strain_range",
     "rotation_vector",
     "section_curvature",
     "section_frames",

@@ -67,7 +67,8 @@ class LoadStepping:
     def fixed(cls, steps: int) -> LoadStepping:
         """``steps`` equal increments (still cut if one fails)."""
         if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-            raise ValueError(f"load_steps must be 'auto' or an integer >= 1, got {steps!r}")
+            raise ValueError(f"load_steps must be 'auto' or an integer >= 1 (--load-steps), "
+                             f"got {steps!r}")
         h = 1.0 / int(steps)
         return cls(initial=h, max_step=h, grow=1.0, min_step=min(1e-4, h))
 
@@ -216,11 +217,16 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
                               states, f"arc length: {exc}")
         uf = fac.solve(f_ref)
         if dl is None:
+            f0 = float(np.linalg.norm(f_ref))
+            if f0 <= opts.atol:  # the reference state's residual is exactly the load
+                return PathResult(u, lam, True, 0, f0, opts.atol, [f0], [*factors, 1.0],
+                                  [*states, u.copy()], "no load (below atol)")
             dl = options.initial * float(np.linalg.norm(uf))
             dl0 = dl
-            if dl == 0:
-                return PathResult(u, lam, True, 0, 0.0, 0.0, history, [*factors, 1.0],
-                                  [*states, u.copy()], "no load")
+            if not (math.isfinite(dl) and dl > 0):
+                return PathResult(u, lam, False, 0, f0, opts.atol, [f0], factors, states,
+                                  f"arc length: the first predictor has length {dl!r} (the "
+                                  "tangent solve under the load underflowed or overflowed)")
         sign = 1.0 if du_prev is None else math.copysign(1.0, float(uf @ du_prev))
         dlam = sign * dl / float(np.linalg.norm(uf))
         du = dlam * uf

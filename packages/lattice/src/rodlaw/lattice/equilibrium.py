@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import os
 import tempfile
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -22,7 +26,7 @@ from .sections import (
     section_frames,
     section_resultants,
 )
-from .springs import SpringLaw, spring_law_from_dict
+from .springs import SpringLaw, law_strain_range, spring_law_from_dict
 
 __all__ = ["Equilibrium"]
 
@@ -112,6 +116,54 @@ class Equilibrium:
         return self._springs[1]
 
     @property
+    def max_strain(self) -> float:
+        """Largest spring strain ``|l / l0 - 1|`` (compare with :attr:`strain_limit`)."""
+        return float(np.max(np.abs(self.strains)))
+
+    @property
+    def max_strain_spring(self) -> int:
+        """Index of the spring with the largest ``|l / l0 - 1|`` (into ``lattice.springs``)."""
+        return int(np.argmax(np.abs(self.strains)))
+
+    @property
+    def max_strain_cell(self) -> int | None:
+        """Cell (0 at the clamp) owning the most strained spring; None if it has no cell."""
+        cell = int(self.lattice.cell[self.max_strain_spring])
+        return None if cell < 0 else cell
+
+    @property
+    def strain_limit(self) -> float:
+        """The largest spring strain the solve accepted without a LargeStrainWarning.
+
+        ``solve_static(strain_limit=...)`` if given, else the spring law's
+        ``strain_range`` (``math.inf``: no limit).
+        """
+        if "strain_limit" in self.info:
+            value = self.info["strain_limit"]
+            return math.inf if value is None else float(value)
+        return law_strain_range(self.lattice.law)
+
+    @property
+    def large_strain(self) -> bool:
+        """True when :attr:`max_strain` exceeds :attr:`strain_limit`."""
+        return self.max_strain > self.strain_limit
+
+    @property
+    def centerline_stretch(self) -> float | None:
+        """Relative stretch of the centerline: ``arc length / L - 1`` (cantilevers; else None).
+
+        The arc length is that of the polyline through the layer means
+        (:meth:`centerline`), L the undeformed length ``cells * spacing``. Positive when the
+        centerline is longer than L, negative when shorter; an inextensible rod model
+        represents shapes with ``|centerline_stretch|`` well below 1 % only.
+        """
+        if self.lattice.layers is None:
+            return None
+        _, c = self.centerline()
+        arc = float(np.sum(np.linalg.norm(np.diff(c, axis=0), axis=1)))
+        return arc / float(self.lattice.length) - 1.0  # type: ignore[arg-type]
+
+    @property
     def tip_displacement(self) -> np.ndarray:
         """Mean displacement of the tip-face nodes, shape (3,)."""
         return self.displacements[self.lattice.tip_nodes].mean(axis=0)
@@ -133,7 +185,15 @@ class Equilibrium:
         return section_resultants(self.lattice, self.positions, self.tensions)
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready summary (the ``rodlaw lattice --json`` object)."""
+        """JSON-ready summary (the ``rodlaw lattice --json`` object).
+
+        Keys: ``converged``, ``stable``, ``load_factor``, ``iterations``, ``residual``,
+        ``tolerance``, ``load_steps``, ``method``, ``solver``, ``seconds``, ``max_strain``,
+        ``max_strain_spring``, ``max_strain_cell``, ``strain_limit`` (None: no limit),
+        ``large_strain``; for cantilevers also ``tip_displacement`` and
+        ``centerline_stretch``. All numbers are finite for a result of
+        :func:`~rodlaw.lattice.solve_static`.
+        """
         out: dict[str, Any] = {
             "converged": self.converged,
             "stable": self.stable,
@@ -145,9 +205,15 @@ class Equilibrium:
             "method": self.method,
             "solver": self.solver,
             "seconds": self.seconds,
+            "max_strain": self.max_strain,
+            "max_strain_spring": self.max_strain_spring,
+            "max_strain_cell": self.max_strain_cell,
+            "strain_limit": None if math.isinf(self.strain_limit) else self.strain_limit,
+            "large_strain": self.large_strain,
         }
         if self.lattice.layers is not None:
             out["tip_displacement"] = self.tip_displacement.tolist()
+            out["centerline_stretch"] = self.centerline_stretch
         return out
 
     # ------------------------------------------------------------------ I/O
@@ -155,11 +221,19 @@ class Equilibrium:
         """Write the result to ``path`` (.npz), whole or not at all.
 
         The file holds the lattice (nodes, springs, stiffness, supports,
-        layers, law), the loads, the state and the load path.
+        layers, law), the loads, the state and the load path. Missing parent
+        folders are created (and removed again if the write fails).
+
+        Raises
+        ------
+        ValueError
+            ``path`` does not end in ``.npz``.
+        OSError
+            ``path`` cannot be written (a parent is a file, a folder is not
+            writable, ``path`` is a folder, the disk is full): a one-line message
+            naming the path; nothing is left behind.
         """
-        path = Path(path)
-        if path.suffix != ".npz":
-            raise ValueError(f"path must end in .npz, got {str(path)!r}")
+        path = self.check_path(path)
         lat = self.lattice
         law = lat.law
         law_spec = law.to_dict() if hasattr(law, "to_dict") else {"law": type(law).__name__}
@@ -189,58 +263,182 @@ class Equilibrium:
         }
         if lat.layers is not None:
             arrays["layers"] = lat.layers
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
+        created: list[Path] = []
+        tmp: str | None = None
         try:
+            missing = [p for p in (path.parent, *path.parent.parents) if not p.exists()]
+            for folder in reversed(missing):
+                folder.mkdir()
+                created.append(folder)
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
             with os.fdopen(fd, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
             os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
+        except BaseException as exc:
+            if tmp is not None:
+                Path(tmp).unlink(missing_ok=True)
+            for folder in reversed(created):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+            if isinstance(exc, OSError):
+                reason = exc.strerror or str(exc) or type(exc).__name__
+                raise _os_error(exc, f"cannot write {path}: {reason}") from exc
             raise
+        return path
+
+    @staticmethod
+    def check_path(path: str | os.PathLike[str]) -> Path:
+        """Check that :meth:`save` can write ``path``, before any work; return it as a Path.
+
+        Raises
+        ------
+        ValueError
+            ``path`` does not end in ``.npz``.
+        NotADirectoryError, IsADirectoryError, PermissionError
+            A parent of ``path`` is a file, ``path`` is a folder, or the nearest
+            existing folder is not writable (one-line messages naming the path).
+        """
+        path = Path(path)
+        if path.suffix != ".npz":
+            raise ValueError(f"path must end in .npz, got {str(path)!r}")
+        if path.is_dir():
+            raise IsADirectoryError(f"cannot write {path}: it is a folder")
+        folder = path.parent
+        while not folder.exists() and folder != folder.parent:
+            folder = folder.parent
+        if not folder.is_dir():
+            raise NotADirectoryError(f"cannot write {path}: {folder} is a file, not a folder")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise PermissionError(f"cannot write {path}: the folder {folder} is not writable")
         return path
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], *, law: SpringLaw | None = None) -> Equilibrium:
         """Read a result written by :meth:`save`.
 
+        Only numbers and text are read: a file holding Python objects is refused,
+        never unpickled.
+
         Parameters
         ----------
         path : path-like
         law : SpringLaw, optional
             Needed only when the result was made with a custom spring law.
+
+        Raises
+        ------
+        FileNotFoundError
+            ``path`` does not exist.
+        ValueError
+            ``path`` is not a saved rodlaw Equilibrium (the message says what it lacks).
         """
+        path = Path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"{path} does not exist")
+        stem = (f"{path} is not a rodlaw lattice result (a saved rodlaw Equilibrium, written "
+                "by Equilibrium.save or rodlaw lattice --save)")
+        if not path.is_file():
+            raise ValueError(f"{stem}: it is a folder")
+        if path.stat().st_size == 0:
+            raise ValueError(f"{stem}: the file is empty")
+        if not zipfile.is_zipfile(path):
+            raise ValueError(f"{stem}: it is not an .npz archive")
         try:
-            data = np.load(Path(path), allow_pickle=False)
-        except (ValueError, OSError) as exc:
-            raise ValueError(f"{path} is not a rodlaw lattice result ({exc})") from exc
-        if not hasattr(data, "files"):
-            raise ValueError(f"{path} is not a rodlaw lattice result (a bare array, not .npz)")
+            data = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+            raise ValueError(f"{stem}: the archive cannot be read "
+                             f"({type(exc).__name__})") from None
         with data:
-            try:
-                meta = json.loads(str(data["meta"]))
-            except (KeyError, ValueError):
-                raise ValueError(f"{path} is not a rodlaw lattice result (no metadata)") from None
-            if meta.get("format") != _FORMAT:
-                raise ValueError(f"{path}: unknown format {meta.get('format')!r}")
-            arrays = {k: data[k] for k in data.files if k != "meta"}
-        lat = Lattice(
-            nodes=arrays["nodes"], springs=arrays["springs"], stiffness=arrays["stiffness"],
-            fixed=arrays["fixed"], law=law if law is not None else spring_law_from_dict(
-                meta["law"]),
-            family=arrays["family"], cell=arrays["cell"], layers=arrays.get("layers"),
-            spacing=meta["spacing"],
-            section=None if meta["section"] is None else tuple(meta["section"]),
-        )
+            names = set(getattr(data, "files", ()))
+            order = sorted(names, key=lambda k: k != "meta")  # the metadata first
+            arrays: dict[str, np.ndarray] = {}
+            for k in order:
+                try:
+                    arrays[k] = np.asarray(data[k])
+                except ValueError as exc:
+                    what = ("holds Python objects (a saved Equilibrium holds only numbers and "
+                            "text)" if "pickle" in str(exc).lower() or "object" in str(
+                                exc).lower() else "is corrupt")
+                    raise ValueError(f"{stem}: its array {k!r} {what}") from None
+                except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+                    raise ValueError(f"{stem}: its array {k!r} cannot be read "
+                                     f"({type(exc).__name__})") from None
+                if k == "meta":
+                    _check_format(arrays["meta"], path, stem)
+        if "meta" not in arrays:
+            raise ValueError(f"{stem}: it has no metadata (no 'meta' array)")
+        meta = json.loads(str(arrays.pop("meta")))
+        lacking = [k for k in _REQUIRED if k not in names]
+        if lacking:
+            raise ValueError(f"{stem}: it lacks the arrays {lacking}")
+        lacking = [k for k in _META_KEYS if k not in meta]
+        if lacking:
+            raise ValueError(f"{stem}: its metadata lacks {lacking}")
+        for k, v in arrays.items():
+            if v.dtype.kind not in "biuf":
+                raise ValueError(f"{stem}: its array {k!r} is not numeric ({v.dtype})")
+        try:
+            lat = Lattice(
+                nodes=arrays["nodes"], springs=arrays["springs"], stiffness=arrays["stiffness"],
+                fixed=arrays["fixed"], law=law if law is not None else spring_law_from_dict(
+                    meta["law"]),
+                family=arrays["family"], cell=arrays["cell"], layers=arrays.get("layers"),
+                spacing=meta["spacing"],
+                section=None if meta["section"] is None else tuple(meta["section"]),
+            )
+            positions = np.asarray(arrays["positions"], dtype=float)
+            path_positions = np.asarray(arrays["path_positions"], dtype=float)
+            if positions.shape != lat.nodes.shape or path_positions.shape[1:] != \
+                    lat.nodes.shape:
+                raise ValueError(f"positions of shape {positions.shape} and path_positions of "
+                                 f"shape {path_positions.shape} do not fit {lat.n_nodes} nodes")
+            loads = [load_from_dict(d) for d in meta["loads"]]
+        except (KeyError, TypeError, IndexError, AttributeError) as exc:
+            raise ValueError(f"{stem}: its contents do not fit together ({type(exc).__name__}: "
+                             f"{exc})") from None
+        except ValueError as exc:
+            if law is None and "law=" in str(exc):
+                raise
+            raise ValueError(f"{stem}: {exc}") from None
         return cls(
-            lattice=lat, loads=[load_from_dict(d) for d in meta["loads"]],
-            positions=arrays["positions"], load_factor=meta["load_factor"],
+            lattice=lat, loads=loads,
+            positions=positions, load_factor=meta["load_factor"],
             converged=meta["converged"], stable=meta["stable"], iterations=meta["iterations"],
             residual=meta["residual"], tolerance=meta["tolerance"],
             residual_history=arrays["residual_history"], path_factors=arrays["path_factors"],
-            path_positions=arrays["path_positions"], method=meta["method"],
+            path_positions=path_positions, method=meta["method"],
             solver=meta["solver"], seconds=meta["seconds"], info=meta["info"],
         )
+
+
+#: Arrays every saved Equilibrium holds ("layers" only for cantilevers).
+_REQUIRED = ("meta", "nodes", "springs", "stiffness", "fixed", "family", "cell", "positions",
+             "residual_history", "path_factors", "path_positions")
+_META_KEYS = ("loads", "law", "spacing", "section", "load_factor", "converged", "stable",
+              "iterations", "residual", "tolerance", "method", "solver", "seconds", "info")
+
+
+def _check_format(meta_arr: np.ndarray, path: Path, stem: str) -> None:
+    """The 'meta' array must be JSON text naming this format."""
+    if meta_arr.ndim != 0 or meta_arr.dtype.kind != "U":
+        raise ValueError(f"{stem}: it has no metadata (the 'meta' array is not text)")
+    try:
+        meta = json.loads(str(meta_arr))
+    except ValueError:
+        raise ValueError(f"{stem}: its metadata is not JSON") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{stem}: its metadata is not a JSON object")
+    if meta.get("format") != _FORMAT:
+        raise ValueError(f"{path}: unknown format {meta.get('format')!r} ({stem}; expected "
+                         f"format {_FORMAT!r})")
+
+
+def _os_error(exc: OSError, message: str) -> OSError:
+    """An OSError of the same kind as ``exc`` carrying a one-line ``message``."""
+    try:
+        return type(exc)(message)
+    except Exception:  # pragma: no cover - an OSError subclass with another signature
+        return OSError(message)
 
 
 def _json_default(obj: Any) -> Any:

@@ -7,11 +7,22 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
-__all__ = ["ConvergenceError", "LatticeWarning"]
+__all__ = ["ConvergenceError", "LargeStrainWarning", "LatticeWarning"]
 
 
 class LatticeWarning(UserWarning):
     """A warning that rodlaw.lattice raises on purpose (assert it with ``pytest.warns``)."""
+
+
+class LargeStrainWarning(LatticeWarning):
+    """An equilibrium whose springs are strained beyond the range their law is meant for.
+
+    Raised by :func:`~rodlaw.lattice.solve_static` when the largest spring strain
+    ``|l / l0 - 1|`` (:attr:`Equilibrium.max_strain`) exceeds the strain limit (the spring
+    law's ``strain_range``, or ``strain_limit=``). The equilibrium is still returned: it is
+    the lattice's answer, but the spring law (and an inextensible rod model fitted to the
+    shape) no longer describes the structure.
+    """
 
 
 class ConvergenceError(RuntimeError):

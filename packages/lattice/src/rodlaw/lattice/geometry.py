@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import positive_float, positive_int, section_shape
+from ._checks import MAX_MAGNITUDE, magnitude_range, positive_float, positive_int, section_shape
 from .springs import LinearSpring, SpringLaw, check_spring_law
 
 __all__ = ["FAMILIES", "Lattice"]
@@ -34,9 +34,10 @@ def _family_stiffness(stiffness: float | Mapping[str, float]) -> np.ndarray:
                 f"stiffness has unknown families {sorted(unknown)}; valid: {list(FAMILIES)}"
             )
         values = [stiffness.get(name, 1.0) for name in FAMILIES]
-        return np.array([positive_float(v, f"stiffness[{n!r}]") for v, n in zip(
-            values, FAMILIES, strict=True)])
-    k = positive_float(stiffness, "stiffness")
+        return np.array([magnitude_range(positive_float(v, f"stiffness[{n!r}]"),
+                                         f"stiffness[{n!r}]")
+                         for v, n in zip(values, FAMILIES, strict=True)])
+    k = magnitude_range(positive_float(stiffness, "stiffness"), "stiffness")
     return np.full(len(FAMILIES), k)
 
 
@@ -54,7 +55,9 @@ class Lattice:
     springs : ndarray of int, shape (n_springs, 2)
         Node ids at the two ends of each spring.
     stiffness : ndarray of shape (n_springs,)
-        Spring constant ``k`` of each spring (force per length), all > 0.
+        Spring constant ``k`` of each spring (force per length), each in
+        [1e-100, 1e100], as is ``k`` times the rest length (node coordinates at
+        most 1e100 in magnitude, rest lengths at least 1e-100).
     fixed : ndarray of bool, shape (n_nodes, 3)
         True where a coordinate is held at its reference value.
     law : SpringLaw, optional
@@ -88,6 +91,10 @@ class Lattice:
             raise ValueError(f"nodes must have shape (n_nodes >= 2, 3), got {nodes.shape}")
         if not np.all(np.isfinite(nodes)):
             raise ValueError("nodes must have finite coordinates")
+        if np.max(np.abs(nodes)) > MAX_MAGNITUDE:
+            raise ValueError(
+                f"nodes must have coordinates of magnitude at most {MAX_MAGNITUDE:g} (beyond, the "
+                f"solve's lengths and norms overflow), got {np.max(np.abs(nodes)):.3g}")
         springs = np.array(self.springs, dtype=np.int64)
         if springs.ndim != 2 or springs.shape[1] != 2 or springs.shape[0] < 1:
             raise ValueError(f"springs must have shape (n_springs >= 1, 2), got {springs.shape}")
@@ -105,12 +112,19 @@ class Lattice:
         length = np.linalg.norm(nodes[springs[:, 1]] - nodes[springs[:, 0]], axis=1)
         if np.any(length <= 0):
             raise ValueError("springs must have positive rest length (two nodes coincide)")
+        magnitude_range(float(np.min(length)), "the shortest spring's rest length")
+        magnitude_range(float(np.min(k)), "stiffness", " (smallest)")
+        magnitude_range(float(np.max(k)), "stiffness", " (largest)")
+        force_scale = k * length  # the tension at 100 % strain
+        magnitude_range(float(np.min(force_scale)), "stiffness x rest length", " (smallest)")
+        magnitude_range(float(np.max(force_scale)), "stiffness x rest length", " (largest)")
         check_spring_law(self.law)
         for name, value in (("nodes", nodes), ("springs", springs), ("stiffness", k),
                             ("fixed", fixed)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
-        object.__setattr__(self, "spacing", positive_float(self.spacing, "spacing"))
+        object.__setattr__(self, "spacing", magnitude_range(positive_float(self.spacing, "spacing"),
+                                                            "spacing"))
         for name in ("family", "cell"):
             value = getattr(self, name)
             arr = (np.full(springs.shape[0], -1, dtype=np.int64) if value is None
@@ -150,11 +164,15 @@ class Lattice:
         section : (int, int)
             Nodes across y and z, each >= 2 (the paper: (2, 2)).
         spacing : float
-            Edge length of a cube, > 0.
+            Edge length of a cube, in [1e-100, 1e100], with ``cells * spacing``
+            at most 1e100.
         stiffness : float or mapping
             Spring constant of every spring, or per family
             ``{"axial": ..., "transverse": ..., "diagonal": ...}`` (missing
-            families default to 1.0).
+            families default to 1.0); each in [1e-100, 1e100], and so is
+            ``stiffness * spacing`` (the tension at 100 % strain). Outside these
+            ranges the solve's products and sums of squares would overflow or
+            underflow (``rodlaw.lattice._checks.MAX_MAGNITUDE``).
         profile : sequence of float, shape (cells,), optional
             Factor > 0 per cell multiplying the stiffness of that cell's
             springs: a non-homogeneous rod.
@@ -169,8 +187,13 @@ class Lattice:
         """
         cells = positive_int(cells, "cells", 1)
         ny, nz = section_shape(section)
-        h = positive_float(spacing, "spacing")
+        h = magnitude_range(positive_float(spacing, "spacing"), "spacing")
+        magnitude_range(cells * h, "cells x spacing (the length)")
         kfam = _family_stiffness(stiffness)
+        for kf, name in zip(kfam, FAMILIES, strict=True):
+            what = "stiffness x spacing" if np.all(kfam == kf) else \
+                f"stiffness[{name!r}] x spacing"
+            magnitude_range(float(kf * h), what, " (the tension at 100 % strain)")
         i, j, kk = np.meshgrid(np.arange(cells + 1), np.arange(ny), np.arange(nz), indexing="ij")
         ids = np.arange((cells + 1) * ny * nz).reshape(cells + 1, ny, nz)
         nodes = np.stack(

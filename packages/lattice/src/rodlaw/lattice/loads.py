@@ -15,13 +15,13 @@ stiffness) is computed exactly; it vanishes only for a dead force alone.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ._checks import vector3
+from ._checks import MAX_MAGNITUDE, load_vector3
 from .geometry import Lattice
 from .rotations import best_fit_rotation, skew
 
@@ -40,9 +40,10 @@ class TipLoad:
     Parameters
     ----------
     force : array_like of shape (3,)
-        Tip force F (lattice units of force).
+        Tip force F (lattice units of force), finite, ``|F| <= 1e100``.
     moment : array_like of shape (3,)
-        Tip moment M about the centroid of the tip face.
+        Tip moment M about the centroid of the tip face, finite, ``|M| <= 1e100``
+        (larger loads overflow the solve; see ``rodlaw.lattice._checks.MAX_MAGNITUDE``).
     follower : bool
         False (dead): global components fixed. True: components in the tip
         section's frame fixed (they rotate with the tip).
@@ -53,8 +54,8 @@ class TipLoad:
     follower: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "force", vector3(self.force, "force"))
-        object.__setattr__(self, "moment", vector3(self.moment, "moment"))
+        object.__setattr__(self, "force", load_vector3(self.force, "force"))
+        object.__setattr__(self, "moment", load_vector3(self.moment, "moment"))
         if not isinstance(self.follower, bool | np.bool_):
             raise ValueError(f"follower must be True or False, got {self.follower!r}")
         object.__setattr__(self, "follower", bool(self.follower))
@@ -83,7 +84,8 @@ class NodalLoad:
     nodes : array_like of int, shape (k,)
         Node ids.
     forces : array_like of shape (k, 3)
-        Force on each node (global components, fixed).
+        Force on each node (global components, fixed), finite, each of magnitude at most
+        1e100 (larger loads overflow the solve).
     """
 
     nodes: Any
@@ -100,6 +102,16 @@ class NodalLoad:
                 f"got {forces.shape}")
         if not np.all(np.isfinite(forces)):
             raise ValueError("NodalLoad forces must be finite")
+        if forces.size:
+            # scaled norms (no overflow for components near 1e308)
+            scale = np.max(np.abs(forces), axis=1)
+            safe = np.where(scale > 0, scale, 1.0)
+            size = scale * np.linalg.norm(forces / safe[:, None], axis=1)
+            if np.max(size) > MAX_MAGNITUDE:
+                raise ValueError(
+                    f"NodalLoad forces must each have magnitude at most {MAX_MAGNITUDE:g} (larger "
+                    f"loads overflow the solve's norms and products), got {np.max(size):.3g} "
+                    f"on node {int(nodes[int(np.argmax(size))])}")
         object.__setattr__(self, "nodes", nodes)
         object.__setattr__(self, "forces", forces)
 
@@ -192,6 +204,16 @@ def tip_wrench_forces(
     return forces, jac.transpose(0, 2, 1, 3).reshape(3 * n, 3 * n)
 
 
+_HINT = " (e.g. TipLoad(force=(0, 0.004, 0)))"
+
+
+def _describe(value: object) -> str:
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{text} ({type(value).__name__})"
+
+
 class LoadModel:
     """The external forces of a set of loads on a lattice, as functions of the state.
 
@@ -202,12 +224,15 @@ class LoadModel:
 
     def __init__(self, lattice: Lattice, loads: TipLoad | NodalLoad | Iterable[Any]) -> None:
         items: Sequence[Any]
+        accepted = "load must be a TipLoad, a NodalLoad or a list of them"
         if isinstance(loads, TipLoad | NodalLoad):
             items = [loads]
+        elif isinstance(loads, str | bytes | Mapping) or not isinstance(loads, Iterable):
+            raise TypeError(f"{accepted}, got {_describe(loads)}{_HINT}")
         else:
             items = list(loads)
         if not items:
-            raise ValueError("load must be a TipLoad, a NodalLoad or a list of them")
+            raise ValueError(f"{accepted}, got an empty {type(loads).__name__}")
         self.loads: list[TipLoad | NodalLoad] = []
         constant = np.zeros((lattice.n_nodes, 3))
         self._wrenches: list[TipLoad] = []
@@ -227,7 +252,7 @@ class LoadModel:
                     raise ValueError(f"NodalLoad nodes must lie in 0..{lattice.n_nodes - 1}")
                 np.add.at(constant, item.nodes, item.forces)
             else:
-                raise TypeError(f"unknown load {item!r}: use TipLoad or NodalLoad")
+                raise TypeError(f"unknown load {_describe(item)} in the list: {accepted}{_HINT}")
             self.loads.append(item)
         self.constant = constant
         self.tip = lattice.tip_nodes if self._wrenches else np.zeros(0, dtype=np.int64)

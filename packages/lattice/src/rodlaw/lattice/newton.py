@@ -17,10 +17,12 @@ unsymmetric tangent: no potential to descend) only non-finite steps are cut.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._checks import rtol_value
 from .assembly import Assembler, SpringState
 from .linsolve import Factorization, LinearSolver, SingularTangentError
 
@@ -39,6 +41,10 @@ class NewtonOptions:
         falls below the round-off of the positions (``8 eps max|x|``). The
         force tolerance is never below the residual's own round-off floor
         (see :func:`tolerance`); the result reports the tolerance applied.
+        Must lie in (0, 1): at ``rtol >= 1`` the unloaded state would pass for
+        the equilibrium of any load. The unloaded (reference) state itself, whose
+        residual is exactly the load, is accepted only when that is at most
+        ``atol``: a load above ``atol`` never converges in 0 iterations.
     atol : float
         Absolute force tolerance (lattice force units).
     max_iter : int
@@ -67,16 +73,19 @@ class NewtonOptions:
     divergence: float = 1e6
 
     def __post_init__(self) -> None:
-        for name in ("rtol", "atol"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        if self.rtol == 0 and self.atol == 0:
-            raise ValueError("rtol and atol cannot both be 0 (the tolerance would be unreachable)")
+        rtol_value(self.rtol, "1e-10")
+        try:
+            atol = float(self.atol)
+        except (TypeError, ValueError):
+            atol = math.nan
+        if not (math.isfinite(atol) and atol >= 0):
+            raise ValueError(f"atol must be a finite number >= 0 (an absolute force tolerance), "
+                             f"got {self.atol!r}")
         if self.line_search not in (True, False, "auto"):
             raise ValueError(f"line_search must be True, False or 'auto', got {self.line_search!r}")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
-            raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
+            raise ValueError(f"max_iter must be an integer >= 1 (--max-iter), "
+                             f"got {self.max_iter!r}")
 
 
 @dataclass
@@ -124,11 +133,17 @@ def newton(
     if tol is None:
         tol = tolerance(asm, st, lam, opts)
     history = [norm]
+    if not (math.isfinite(norm) and math.isfinite(tol)):
+        return NewtonResult(u, st, False, 0, norm, tol, history,
+                            "non-finite residual or tolerance at the start state")
+    # at the reference state the residual is exactly the load (no round-off): it is in
+    # equilibrium only if the load is below the absolute tolerance
+    at_rest = not np.any(u)
     start = norm
     fac: Factorization | None = None
     last_step = float("inf")
     for it in range(1, opts.max_iter + 1):
-        if norm <= tol:
+        if norm <= (min(tol, opts.atol) if (it == 1 and at_rest) else tol):
             return NewtonResult(u, st, True, it - 1, norm, tol, history, "converged", fac,
                                 last_step)
         try:
@@ -145,6 +160,8 @@ def newton(
             r = asm.residual(st, lam)
             norm = float(np.linalg.norm(r))
             history.append(norm)
+            if not math.isfinite(norm):
+                return NewtonResult(u, st, False, it, norm, tol, history, "non-finite residual")
             return NewtonResult(u, st, True, it, norm, max(tol, norm), history,
                                 "converged (correction at round-off)", fac,
                                 float(np.max(np.abs(du))))

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._checks import rtol_value
 from .assembly import Assembler
 
 __all__ = ["RelaxationOptions", "RelaxationResult", "dynamic_relaxation"]
@@ -41,9 +42,12 @@ class RelaxationOptions:
     Parameters
     ----------
     rtol, atol : float
-        Converged when ``|R| <= atol + rtol * |f_ext|``.
+        Converged when ``|R| <= atol + rtol * |f_ext|``; ``rtol`` in (0, 1),
+        ``atol >= 0``. The unloaded start, whose residual is exactly the load, is
+        accepted only when the load is at most ``atol``.
     max_iter : int
-        Pseudo-time steps allowed.
+        Pseudo-time steps allowed (``solve_static``'s ``max_iter``, the CLI's
+        ``--max-iter``, counts Newton iterations and does not set this).
     damping : {"kinetic", "viscous"}
     viscosity : float
         Velocity decay per step for viscous damping, in (0, 1).
@@ -71,6 +75,11 @@ class RelaxationOptions:
     divergence: float = 1e6
 
     def __post_init__(self) -> None:
+        rtol_value(self.rtol, "1e-8")
+        if not (isinstance(self.atol, int | float | np.floating) and np.isfinite(self.atol)
+                and self.atol >= 0):
+            raise ValueError(f"atol must be a finite number >= 0 (an absolute force tolerance), "
+                             f"got {self.atol!r}")
         if not (np.isfinite(self.time_step) and self.time_step > 0):
             raise ValueError(f"time_step must be a finite number > 0, got {self.time_step!r}")
         if not (np.isfinite(self.divergence) and self.divergence > 1):
@@ -121,6 +130,11 @@ def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0
     r = asm.residual(st, lam)
     norm = float(np.linalg.norm(r))
     history = [norm]
+    if not (np.isfinite(norm) and np.isfinite(tol)):
+        return RelaxationResult(u, False, 0, norm, tol, history,
+                                "non-finite residual or tolerance at the start state")
+    # the reference state's residual is exactly the load: accepted only below atol
+    at_rest = not np.any(u)
     start = max(norm, tol)
     dt = float(opts.time_step)
     bound_text = (f"sqrt(mass_safety / 2) = {np.sqrt(opts.mass_safety / 2):.3g} with kinetic "
@@ -128,7 +142,7 @@ def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0
                   f"sqrt(mass_safety) = {np.sqrt(opts.mass_safety):.3g} with viscous damping")
     ke_prev = 0.0
     for it in range(1, opts.max_iter + 1):
-        if norm <= tol:
+        if norm <= (min(tol, opts.atol) if (it == 1 and at_rest) else tol):
             return RelaxationResult(u, True, it - 1, norm, tol, history, "converged")
         if it % opts.mass_refresh == 0:
             m = _masses(asm, u, lam, opts.mass_safety)
@@ -147,18 +161,30 @@ def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0
         st = asm.state(asm.full_positions(u))
         r = asm.residual(st, lam)
         norm = float(np.linalg.norm(r))
-        if not np.isfinite(norm) or norm > opts.divergence * start:
+        if not np.isfinite(norm):
+            history.append(norm)
+            return RelaxationResult(
+                u, False, it, norm, tol, history,
+                f"dynamic relaxation overflowed at step {it} (non-finite residual): the load is "
+                f"far beyond what the lattice carries at small strain, or the pseudo-time step "
+                f"time_step={dt:g} is too large for the masses (guaranteed stable up to "
+                f"{bound_text}); lower the load or time_step, or use method='newton' "
+                "(--method newton)")
+        if norm > opts.divergence * start:
             history.append(norm)
             return RelaxationResult(
                 u, False, it, norm, tol, history,
                 f"dynamic relaxation diverged at step {it} (|R| = {norm:.3g}, "
                 f"over {opts.divergence:g} times its start {start:.3g}): the pseudo-time step "
                 f"time_step={dt:g} is too large for the masses (guaranteed stable up to "
-                f"{bound_text}); lower time_step or raise mass_safety")
+                f"{bound_text}); lower time_step or raise mass_safety (RelaxationOptions, "
+                f"Python API), or use method='newton' (--method newton)")
         if it % 1000 == 0:
             history.append(norm)
             log.debug("relaxation step %d: |R| = %.3g", it, norm)
     history.append(norm)
     return RelaxationResult(u, False, opts.max_iter, norm, tol, history,
                             f"not converged in {opts.max_iter} relaxation steps "
-                            f"(|R| = {norm:.3g} > {tol:.3g}); raise max_iter or use Newton")
+                            f"(|R| = {norm:.3g} > {tol:.3g}); raise "
+                            "RelaxationOptions(max_iter=...) (Python API; --max-iter counts "
+                            "Newton iterations) or use method='newton' (--method newton)")

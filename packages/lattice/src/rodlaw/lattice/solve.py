@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import time
 import warnings
 from collections.abc import Callable, Iterable
@@ -10,15 +11,17 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import rtol_value
 from .assembly import Assembler
-from .continuation import ArcLength, LoadStepping, arc_length, load_control
+from .continuation import ArcLength, LoadStepping, PathResult, arc_length, load_control
 from .equilibrium import Equilibrium
-from .errors import ConvergenceError, LatticeWarning
+from .errors import ConvergenceError, LargeStrainWarning, LatticeWarning
 from .geometry import Lattice
 from .linsolve import LinearSolver, is_positive_definite, resolve_solver
 from .loads import LoadModel, NodalLoad, TipLoad
-from .newton import NewtonOptions
+from .newton import NewtonOptions, tolerance
 from .relaxation import RelaxationOptions, dynamic_relaxation
+from .springs import law_strain_range
 
 __all__ = ["METHODS", "solve_static"]
 
@@ -34,7 +37,7 @@ def solve_static(
     *,
     method: str = "newton",
     rtol: float | None = None,
-    atol: float = 1e-14,
+    atol: float | None = None,
     max_iter: int = 30,
     load_steps: int | str | LoadStepping = "auto",
     solver: str | LinearSolver | Callable[..., np.ndarray] = "banded",
@@ -44,6 +47,7 @@ def solve_static(
     relaxation: RelaxationOptions | None = None,
     check_stability: bool = True,
     raise_on_failure: bool = True,
+    strain_limit: float | None = None,
 ) -> Equilibrium:
     """Solve the lattice for static equilibrium under a load (large deformations).
 
@@ -58,10 +62,12 @@ def solve_static(
         points. ``relaxation``: dynamic relaxation (independent check; slow
         for slender lattices).
     rtol : float, optional
-        Relative force tolerance: converged when ``|R| <= atol + rtol |f_ext|``
-        (default 1e-10, 1e-8 for relaxation).
-    atol : float
-        Absolute force tolerance.
+        Relative force tolerance, in (0, 1): converged when
+        ``|R| <= atol + rtol |f_ext|`` (default 1e-10, 1e-8 for relaxation).
+    atol : float, optional
+        Absolute force tolerance, >= 0 (default ``1e-14`` times the lattice's
+        force scale, the smallest ``k l0``: 1e-14 on the paper's lattice). A
+        load larger than ``atol`` never converges in 0 iterations.
     max_iter : int
         Newton iterations per load increment.
     load_steps : "auto", int or LoadStepping
@@ -86,80 +92,120 @@ def solve_static(
     raise_on_failure : bool
         Raise :class:`ConvergenceError` (carrying the partial result) when the
         solve fails; otherwise return it with ``converged = False``.
+    strain_limit : float, optional
+        Largest spring strain ``|l / l0 - 1|`` accepted without a
+        :class:`LargeStrainWarning` (> 0; ``math.inf``: never warn). Default: the
+        spring law's ``strain_range`` (10 % for the built-in laws).
 
     Returns
     -------
     Equilibrium
+        Every number it reports (positions, residual, tolerance, summary) is
+        finite: a state that overflows is a failed solve.
+
+    Raises
+    ------
+    ValueError
+        Bad options (named, with their valid range), or loads and lattices whose
+        magnitudes overflow the solve (checked before any work).
+    ConvergenceError
+        The solve failed and ``raise_on_failure`` is True.
+
+    Warns
+    -----
+    LargeStrainWarning
+        The equilibrium strains a spring beyond ``strain_limit``.
+    LatticeWarning
+        The equilibrium found is unstable.
     """
+    if not isinstance(lattice, Lattice):
+        raise TypeError(f"lattice must be a Lattice (e.g. Lattice.cantilever(cells=30)), got "
+                        f"{type(lattice).__name__}")
     if method not in METHODS:
-        raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
+        raise ValueError(f"method must be one of {list(METHODS)} (--method), got {method!r}")
+    if rtol is not None:
+        rtol = rtol_value(rtol, "1e-10")
+    limit = law_strain_range(lattice.law) if strain_limit is None else _strain_limit(
+        strain_limit)
     t0 = time.perf_counter()
     loads = LoadModel(lattice, load)
     lin = resolve_solver(solver)
     asm = Assembler(lattice, loads, ordering=ordering)
     if rtol is None:
         rtol = 1e-8 if method == "relaxation" else 1e-10
+    if atol is None:
+        atol = 1e-14 * float(np.min(lattice.stiffness * lattice.rest_length))
     opts = NewtonOptions(rtol=rtol, atol=atol, max_iter=max_iter, line_search=line_search)
     if isinstance(load_steps, LoadStepping):
         stepping = load_steps
     elif load_steps == "auto":
         stepping = LoadStepping()
     elif isinstance(load_steps, str):
-        raise ValueError(f"load_steps must be 'auto' or an integer >= 1, got {load_steps!r}")
+        raise ValueError(f"load_steps must be 'auto' or an integer >= 1 (--load-steps), "
+                         f"got {load_steps!r}")
     else:
         stepping = LoadStepping.fixed(load_steps)
     info: dict[str, Any] = {"rtol": rtol, "atol": atol, "n_free_dof": asm.n_free,
-                            "half_bandwidth": asm.kd}
+                            "half_bandwidth": asm.kd,
+                            "strain_limit": None if math.isinf(limit) else limit}
 
-    if method == "relaxation":
-        ropts = relaxation or RelaxationOptions()
-        ropts = RelaxationOptions(**{**ropts.__dict__, "rtol": rtol, "atol": atol})
-        rr = dynamic_relaxation(asm, ropts)
-        # relaxation iterates at the full load: a failed run's state is still at factor 1
-        u, lam_reached = rr.u, 1.0
-        converged, iterations, residual, tol = (rr.converged, rr.iterations, rr.residual,
-                                                rr.tolerance)
-        history, reason = rr.history, rr.reason
-        factors, states = ([0.0, 1.0], [np.zeros_like(u), u]) if rr.converged else (
-            [0.0], [np.zeros_like(u)])
-        info["damping"] = ropts.damping
-    else:
-        pr = (arc_length(asm, lin, opts, arc or ArcLength()) if method == "arc-length"
-              else load_control(asm, lin, opts, stepping))
-        u, lam_reached, converged = pr.u, pr.load_factor, pr.converged
-        iterations, residual, tol, history = pr.iterations, pr.residual, pr.tolerance, pr.history
-        factors, states, reason = pr.factors, pr.states, pr.reason
-        info.update(pr.info)
+    # the solvers test every residual, step and state for finiteness themselves: numpy's
+    # floating-point warnings on the way (an overflowing iterate) would only be noise
+    pr: PathResult | None = None
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+        if method == "relaxation":
+            ropts = relaxation or RelaxationOptions()
+            ropts = RelaxationOptions(**{**ropts.__dict__, "rtol": rtol, "atol": atol})
+            rr = dynamic_relaxation(asm, ropts)
+            # relaxation iterates at the full load: a failed run's state is still at factor 1
+            u, lam_reached = rr.u, 1.0
+            converged, iterations, residual, tol = (rr.converged, rr.iterations, rr.residual,
+                                                    rr.tolerance)
+            history, reason = rr.history, rr.reason
+            factors, states = ([0.0, 1.0], [np.zeros_like(u), u]) if rr.converged else (
+                [0.0], [np.zeros_like(u)])
+            info["damping"] = ropts.damping
+        else:
+            pr = (arc_length(asm, lin, opts, arc or ArcLength()) if method == "arc-length"
+                  else load_control(asm, lin, opts, stepping))
+            u, lam_reached, converged = pr.u, pr.load_factor, pr.converged
+            iterations, residual, tol = pr.iterations, pr.residual, pr.tolerance
+            history = pr.history
+            factors, states, reason = pr.factors, pr.states, pr.reason
+            info.update(pr.info)
 
-    positions = asm.full_positions(u)
-    stable = _stability(asm, lattice, loads, method, converged, check_stability, locals().get("pr"),
-                        positions)
-    if (stable is False and method == "newton" and not isinstance(load_steps, LoadStepping)
-            and load_steps == "auto"):
-        # one big increment can land on an unstable branch where a stable one exists:
-        # follow the load path in small increments that refuse to jump to instability
-        log.info("the equilibrium found is unstable; following the load path with a "
-                 "stability guard")
-        guarded = LoadStepping(initial=0.05, max_step=0.05, guard_stability=True)
-        pr2 = load_control(asm, lin, opts, guarded)
-        if pr2.converged:
-            pos2 = asm.full_positions(pr2.u)
-            stable2 = _stability(asm, lattice, loads, method, True, True, pr2, pos2)
-            if stable2:
-                pr, positions, stable = pr2, pos2, stable2
-                u, lam_reached, converged = pr.u, pr.load_factor, pr.converged
-                iterations += pr.iterations
-                residual, tol, history = pr.residual, pr.tolerance, pr.history
-                factors, states, reason = pr.factors, pr.states, pr.reason
-                info.update(pr.info)
-                info["recovered"] = ("one increment landed on an unstable state; the load path "
-                                     "followed in guarded increments reached a stable one")
+        u, lam_reached, converged, residual, tol, reason = _finite_state(
+            asm, opts, u, lam_reached, converged, residual, tol, reason, factors, states)
+        positions = asm.full_positions(u)
+        stable = _stability(asm, lattice, loads, method, converged, check_stability, pr,
+                            positions)
+        if (stable is False and method == "newton" and not isinstance(load_steps, LoadStepping)
+                and load_steps == "auto"):
+            # one big increment can land on an unstable branch where a stable one exists:
+            # follow the load path in small increments that refuse to jump to instability
+            log.info("the equilibrium found is unstable; following the load path with a "
+                     "stability guard")
+            guarded = LoadStepping(initial=0.05, max_step=0.05, guard_stability=True)
+            pr2 = load_control(asm, lin, opts, guarded)
+            if pr2.converged:
+                pos2 = asm.full_positions(pr2.u)
+                stable2 = _stability(asm, lattice, loads, method, True, True, pr2, pos2)
+                if stable2:
+                    pr, positions, stable = pr2, pos2, stable2
+                    u, lam_reached, converged = pr.u, pr.load_factor, pr.converged
+                    iterations += pr.iterations
+                    residual, tol, history = pr.residual, pr.tolerance, pr.history
+                    factors, states, reason = pr.factors, pr.states, pr.reason
+                    info.update(pr.info)
+                    info["recovered"] = ("one increment landed on an unstable state; the load path "
+                                         "followed in guarded increments reached a stable one")
     if stable is False:
         warnings.warn(
             "the equilibrium found is unstable (tangent stiffness not positive definite): the "
             "structure would leave this state under any disturbance (e.g. past a buckling "
             "load). A stable state may exist on another branch: add a small imperfection to "
-            "the load, or follow the path with load_steps=N or method='arc-length'.",
+            "the load, or follow the path with load_steps=N (--load-steps N) or "
+            "method='arc-length' (--method arc-length).",
             LatticeWarning, stacklevel=2)
     seconds = time.perf_counter() - t0
     eq = Equilibrium(
@@ -175,20 +221,91 @@ def solve_static(
     if converged:
         log.info("equilibrium in %d iterations, %d load steps, %.3g s (|R| = %.3g)", iterations,
                  eq.load_steps, seconds, residual)
+        if eq.max_strain > limit:
+            cell = eq.max_strain_cell
+            where = f"spring {eq.max_strain_spring}" + ("" if cell is None else f", cell {cell}")
+            warnings.warn(
+                f"the equilibrium strains a spring by {eq.max_strain:.3g} (|l/l0 - 1|, {where}), "
+                f"beyond the {limit:.3g} its spring law ({type(lattice.law).__name__}) is meant "
+                "for (its strain_range): the numbers depend on the law's extrapolation, and an "
+                "inextensible rod model fitted to this shape would not describe the structure. "
+                "Lower "
+                "the load, or raise the law's strain_range / solve_static(strain_limit=...) "
+                "(Python API) if such strains are intended.",
+                LargeStrainWarning, stacklevel=2)
     elif raise_on_failure:
         if "mechanism" in reason:
             hint = "Fix the supports or springs so that no part of the lattice can move freely."
+        elif "overflow" in reason or "non-finite" in reason:
+            hint = ("Check the load against the lattice's stiffness and size (the state grew "
+                    "beyond floating point), or follow the path with load_steps=N "
+                    "(--load-steps N).")
         elif method == "relaxation":
-            hint = "Or use method='newton' (the default)."
+            hint = "Or use method='newton' (--method newton, the default)."
         else:
-            hint = ("Try load_steps=<more>, method='arc-length' (past limit points), or a larger "
-                    "max_iter.")
+            hint = ("Try load_steps=<more> (--load-steps N), method='arc-length' "
+                    "(--method arc-length, past limit points), or a larger max_iter "
+                    "(--max-iter).")
         raise ConvergenceError(
             f"static solve did not converge: {reason}. Last state at load factor "
             f"{lam_reached:.6g}, residual {residual:.3g}. {hint}",
             positions=positions, load_factor=float(lam_reached), residual=float(residual),
             partial=eq)
     return eq
+
+
+def _strain_limit(value: object) -> float:
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        x = math.nan
+    if not x > 0:
+        raise ValueError(f"strain_limit must be a number > 0 (the largest |l/l0 - 1| accepted "
+                         f"without a LargeStrainWarning; math.inf never warns), got {value!r}")
+    return x
+
+
+def _finite_state(asm: Assembler, opts: NewtonOptions, u: np.ndarray, lam: float,
+                  converged: bool, residual: float, tol: float, reason: str,
+                  factors: list[float], states: list[np.ndarray]) -> tuple[
+                      np.ndarray, float, bool, float, float, str]:
+    """Make every number of the result finite, or the result a failure.
+
+    A state that overflowed (non-finite positions, or a residual that cannot be
+    evaluated there) is replaced by the last evaluable state of the load path (the
+    reference state at worst) and the solve fails; a non-finite residual or
+    tolerance of a failed solve is re-evaluated at the reported state under the
+    full load.
+    """
+
+    def evaluate(v: np.ndarray) -> tuple[float, float]:
+        st = asm.state(asm.full_positions(v))
+        return float(np.linalg.norm(asm.residual(st, 1.0))), tolerance(asm, st, 1.0, opts)
+
+    if converged and not (math.isfinite(residual) and math.isfinite(tol)
+                          and residual <= tol):  # pragma: no cover - guarded by the solvers
+        converged = False
+        reason = f"non-finite residual {residual!r} or tolerance {tol!r}"
+    if not (math.isfinite(residual) and math.isfinite(tol)) or not np.all(np.isfinite(u)):
+        ok = bool(np.all(np.isfinite(u)))
+        if ok:
+            residual, tol = evaluate(u)
+            ok = math.isfinite(residual) and math.isfinite(tol)
+        if not ok:
+            converged = False
+            for i in range(len(states) - 1, -1, -1):
+                if np.all(np.isfinite(states[i])):
+                    residual, tol = evaluate(states[i])
+                    if math.isfinite(residual) and math.isfinite(tol):
+                        u, lam = states[i].copy(), float(factors[i])
+                        break
+            else:  # pragma: no cover - the reference state evaluates for any admitted load
+                raise ValueError(
+                    "the solve overflowed even at the reference state: the load is too large "
+                    "for the lattice's stiffness and size (reduce --force/--moment)")
+            reason = (f"{reason}; the state overflowed (non-finite positions or forces): the "
+                      f"last finite state, at load factor {lam:.6g}, is reported")
+    return u, lam, converged, residual, tol, reason
 
 
 def _stability(asm: Assembler, lattice: Lattice, loads: LoadModel, method: str, converged: bool,
