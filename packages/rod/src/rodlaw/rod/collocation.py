@@ -13,9 +13,11 @@ values at N + 1 Chebyshev-Lobatto points and the equations are collocated at
 the interior points (boundary conditions replace the end rows); Newton's
 method with the exact Jacobian, a backtracking line search on the residual
 and, if needed, continuation in the load factor from the straight rod, solves
-them. N doubles until the Chebyshev coefficients of theta have decayed below
-``tol`` (spectral accuracy: the tail is the error estimate). Positions are the
-Chebyshev integral of the tangent.
+them. N doubles until the Chebyshev coefficients of theta and of the tangent
+``(cos theta, sin theta)`` have decayed below ``tol`` and the positions (the Chebyshev
+integral of the tangent) changed by at most ``tol * L`` at the last doubling; that change
+is the error estimate (a measured discretization error, not the tail of theta alone, which
+vanishes for a circle however many turns it winds).
 
 Stability (dead loads): the second variation ``int Q'(kappa) v'^2 + (F . t) v^2 ds``
 with ``v(0) = 0`` is positive definite, checked on the collocated operator
@@ -41,6 +43,13 @@ from .planar import PlanarSolution, RodWarning
 __all__ = ["CollocationError", "solve_collocation"]
 
 log = logging.getLogger(__name__)
+
+
+#: Tip rotation (rad) of the first load step of a continuation, judged by the linear guess.
+_STEP_ROTATION = 0.25
+
+#: Largest Newton correction (rad) of a continuation step from its secant prediction.
+_CORRECTOR = 0.5
 
 
 class CollocationError(RuntimeError):
@@ -137,26 +146,39 @@ class _System:
         return theta, maxiter, False
 
 
-def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int
-                  ) -> tuple[np.ndarray, int]:
-    """Newton at full load; if it fails, continuation in the load factor from the guess."""
+def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
+                  far: float = math.inf) -> tuple[np.ndarray, int]:
+    """Newton at full load from the guess; continuation in the load factor from the straight
+    rod if that fails, or if its root lies farther than ``far`` (rad) from the guess (a poor
+    guess can lead Newton to an equilibrium that winds loops the load path never reaches;
+    the direct root is kept if the continuation fails)."""
     theta1, its, ok = sys_.newton(theta, 1.0, tol)
     total = its
-    if ok:
+    if ok and float(np.max(np.abs(theta1 - theta))) <= far:
         return theta1, total
-    lam, step, steps = 0.0, 0.25, 0
-    current = np.zeros_like(theta)
+    # steps that turn the rod by about _STEP_ROTATION (the guess is the linear response),
+    # with a secant predictor; a step whose Newton correction exceeds _CORRECTOR may have
+    # jumped to another branch and is halved
+    lam, steps = 0.0, 0
+    step = min(0.25, _STEP_ROTATION / max(float(np.max(np.abs(theta))), 1e-300))
+    current, slope = np.zeros_like(theta), np.zeros_like(theta)
     while lam < 1.0:
         steps += 1
         if steps > max_steps or step < 1e-5:
+            if ok:
+                log.debug("collocation: load path failed at %.4g; the direct root is kept", lam)
+                return theta1, total
             raise CollocationError(
                 f"collocation Newton did not converge (load factor reached {lam:.4g} of 1): "
                 "the load may exceed what the law can carry (a kink), or the solution winds "
-                "more than the resolution allows: raise max_nodes or reduce the load")
+                "more than the resolution allows: raise the node budget max_nodes or reduce "
+                "the load")
         target = min(1.0, lam + step)
-        cand, its, ok = sys_.newton(current, target, tol)
+        predicted = current + (target - lam) * slope
+        cand, its, conv = sys_.newton(predicted, target, tol)
         total += its
-        if ok:
+        if conv and float(np.max(np.abs(cand - predicted))) <= _CORRECTOR:
+            slope = (cand - current) / (target - lam)
             lam, current = target, cand
             step *= 1.6
         else:
@@ -177,11 +199,37 @@ def _stable(sys_: _System, theta: np.ndarray) -> bool:
     return bool(finite.size and np.min(finite.real) > 0)
 
 
+def _tail(coefficients: np.ndarray) -> float:
+    """Largest of the last eighth (at least 3) of a Chebyshev series' coefficients."""
+    n = coefficients.shape[0] - 1
+    return float(np.max(np.abs(coefficients[-max(3, n // 8):])))
+
+
+def _shape(theta: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Chebyshev coefficients of the tangent (cos, sin of theta) and of the positions."""
+    tangent = _coefficients(np.stack([np.cos(theta), np.sin(theta)], axis=1))
+    return tangent, C.chebint(tangent, m=1, lbnd=1.0, scl=-0.5 * length, axis=0)
+
+
+def _position_change(x: np.ndarray, fine: np.ndarray, coarse: np.ndarray) -> float:
+    """Largest distance between two Chebyshev position series at the points ``x``."""
+    d = C.chebval(x, fine).T - C.chebval(x, coarse).T
+    return float(np.max(np.hypot(d[:, 0], d[:, 1])))
+
+
 def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
                       follower: bool = False, tol: float = 1e-11, nodes: int = 32,
                       max_nodes: int = 512, stations: int | np.ndarray = 101,
                       max_steps: int = 200) -> PlanarSolution:
     """Planar equilibrium by Chebyshev collocation (moment and stiffness of the law only).
+
+    The number of Chebyshev intervals doubles from ``nodes`` until the shape is resolved:
+    the Chebyshev tails of theta and of the tangent ``(cos theta, sin theta)`` (the
+    integrand of the positions, which a rod that winds many turns needs far more intervals
+    for than theta itself) are below ``tol``, and the positions moved by at most
+    ``tol * L`` at the last doubling. That last change is the error estimate: it measures
+    the discretization error of the coarser of the two solves, so it bounds the returned
+    (finer) solve's error whenever the series converges.
 
     Parameters
     ----------
@@ -196,9 +244,11 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
     follower : bool
         Loads rotate with the tip section.
     tol : float
-        Target for the Chebyshev tail of theta (rad) and the Newton step.
+        Target for the Chebyshev tails of theta (rad) and of the tangent, for the Newton
+        step, and (times L) for the position change at the last doubling.
     nodes, max_nodes : int
-        Initial and largest number of Chebyshev intervals (doubling in between).
+        Initial and largest number of Chebyshev intervals (doubling in between); the node
+        budget ``max_nodes`` bounds the cost (dense systems of ``max_nodes + 1`` unknowns).
     stations : int or ndarray
         Output stations (count, equally spaced, or arc lengths).
     max_steps : int
@@ -208,52 +258,76 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
     -------
     PlanarSolution
         With ``method="collocation"``, ``nodes``, ``iterations`` and, for dead
-        loads, ``stable``; ``error_estimate`` is the Chebyshev tail times L.
+        loads, ``stable``; ``error_estimate`` (length units) is the largest position
+        change at the last doubling of the intervals, at least the tails times L and
+        ``tol * L``.
 
     Raises
     ------
     CollocationError
-        Newton or continuation failed, or ``max_nodes`` did not resolve the shape.
+        Newton or continuation failed, or ``max_nodes`` intervals did not resolve the
+        shape (the message says how many turns the rod makes and what to change).
     """
     f = np.zeros(2)
     f[:] = np.asarray(force, dtype=float)[:2]
     L, mz = float(length), float(moment_z)
     if not (np.isfinite(L) and L > 0):
         raise ValueError(f"length must be a finite number > 0, got {length!r}")
-    if not (isinstance(nodes, int) and nodes >= 8 and max_nodes >= nodes):
-        raise ValueError(f"nodes must be an int >= 8 and <= max_nodes, got {nodes!r}")
-    n = nodes
+    if not (isinstance(nodes, int | np.integer) and nodes >= 8):
+        raise ValueError(f"nodes must be an int >= 8, got {nodes!r}")
+    if not (isinstance(max_nodes, int | np.integer) and max_nodes >= nodes):
+        raise ValueError(f"max_nodes must be an int >= nodes = {nodes}, got {max_nodes!r}")
+    if not (np.isfinite(tol) and 0 < tol < 1):
+        raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+    n = int(nodes)
     k0 = float(np.asarray(law.stiffness(np.zeros(1)))[0])
     sys_ = _System(law, L, n, f, mz, follower)
     # linear (small deflection) guess: Q'(0) theta' = M + Fy (L - s)
     theta = ((mz * sys_.s + f[1] * (L * sys_.s - 0.5 * sys_.s**2)) / k0
              if k0 > 0 and np.isfinite(k0) else np.zeros(n + 1))
     iterations = 0
+    coarse: np.ndarray | None = None  # position series of the previous (coarser) solve
+    change = math.inf
     while True:
         with probing():  # Newton iterates may stray; the law is checked on the result below
-            theta, its = _continuation(sys_, theta, tol, max_steps)
+            theta, its = _continuation(sys_, theta, tol, max_steps,
+                                       far=1.0 if coarse is None else math.inf)
         iterations += its
         a = _coefficients(theta)
-        tail = float(np.max(np.abs(a[-max(3, n // 8):])))
-        if tail <= tol or 2 * n > max_nodes:
+        tangent, rc = _shape(theta, L)
+        tail = max(_tail(a), _tail(tangent))
+        if coarse is not None:
+            change = _position_change(sys_.x, rc, coarse)
+        if (tail <= tol and change <= tol * L) or 2 * n > max_nodes:
             break
-        log.debug("collocation: %d nodes, tail %.3g > tol %.3g: doubling", n, tail, tol)
+        log.debug("collocation: %d intervals, tail %.3g, position change %.3g (tol %.3g): "
+                  "doubling", n, tail, change, tol)
+        coarse = rc
         n *= 2
         sys_ = _System(law, L, n, f, mz, follower)
         theta = C.chebval(sys_.x, a)
-    if tail > 100 * tol:
+    if coarse is None:  # no doubling within the budget: compare with half the intervals
+        half = _System(law, L, max(n // 2, 4), f, mz, follower)
+        with probing():
+            th_half, its = _continuation(half, C.chebval(half.x, a), tol, max_steps)
+        iterations += its
+        change = _position_change(sys_.x, rc, _shape(th_half, L)[1])
+    if not (tail <= 100 * tol and change <= 100 * tol * L):
+        turns = float(np.max(np.abs(theta)) / (2 * math.pi))
         raise CollocationError(
-            f"collocation did not resolve the shape with {n} nodes (Chebyshev tail {tail:.3g} "
-            f"> tol {tol:.3g}): raise max_nodes or loosen tol")
+            f"collocation did not resolve the shape within its node budget (max_nodes = "
+            f"{max_nodes} Chebyshev intervals): at {n} intervals the positions still moved by "
+            f"{change:.3g} ({change / L:.2g} L) when the intervals were doubled, and the "
+            f"Chebyshev tail of the tangent is {tail:.3g} (target {tol:.3g}). The rod turns "
+            f"through {turns:.3g} full turns (a shape that winds more needs more intervals): "
+            "raise the node budget max_nodes, loosen the tolerance, or reduce the load or "
+            "the length")
     with probing():
         stable = None if follower else _stable(sys_, theta)
     if stable is False:
         warnings.warn("the collocation solution is unstable (the second variation of the "
                       "energy is not positive): another equilibrium may be the physical one",
                       RodWarning, stacklevel=2)
-    a = _coefficients(theta)
-    tangent = _coefficients(np.stack([np.cos(theta), np.sin(theta)], axis=1))
-    rc = C.chebint(tangent, m=1, lbnd=1.0, scl=-0.5 * L, axis=0)
     dcoef = C.chebder(a, scl=-2.0 / L)
 
     def at(sv: np.ndarray) -> np.ndarray:
@@ -269,5 +343,5 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
     return PlanarSolution(
         s=s, positions=at(s), theta=C.chebval(xs, a), curvature=kappa,
         moment=np.asarray(law.moment(kappa), dtype=float), tip_angle=float(theta[-1]),
-        error_estimate=float(max(tail, tol) * L), stable=stable, method="collocation",
-        nodes=n, iterations=iterations, _at=at)
+        error_estimate=float(max(change, tail * L, tol * L)), stable=stable,
+        method="collocation", nodes=n, iterations=iterations, _at=at)

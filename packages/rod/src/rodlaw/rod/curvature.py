@@ -221,7 +221,8 @@ def chords(s: np.ndarray, u: np.ndarray, v: np.ndarray) -> Chords:
     ------
     ValueError
         If two consecutive points coincide, or a chord turns by more than pi/2
-        from the previous one (the centerline is sampled too coarsely).
+        from the previous one (the centerline is sampled too coarsely, or the
+        points are noisier than the station spacing).
     """
     du, dv = np.diff(u), np.diff(v)
     length = np.hypot(du, dv)
@@ -230,10 +231,18 @@ def chords(s: np.ndarray, u: np.ndarray, v: np.ndarray) -> Chords:
         raise ValueError(f"points {j} and {j + 1} coincide: chords must have length > 0")
     ang = np.unwrap(np.arctan2(dv, du))
     ang -= 2 * np.pi * np.round(ang[0] / (2 * np.pi))
-    if np.any(np.abs(np.diff(ang)) > np.pi / 2):
-        j = int(np.flatnonzero(np.abs(np.diff(ang)) > np.pi / 2)[0])
-        raise ValueError(f"the centerline turns by more than 90 degrees between stations "
-                         f"{j} and {j + 2}: sample it more densely")
+    turn = np.abs(np.diff(ang))
+    if np.any(turn > np.pi / 2):
+        j = int(np.flatnonzero(turn > np.pi / 2)[0])
+        h = float(np.median(np.diff(s)))
+        raise ValueError(
+            f"the centerline turns by {math.degrees(turn[j]):.0f} degrees (more than 90) "
+            f"between stations {j} and {j + 2}. If the points are noisy, noise comparable to "
+            f"or larger than the station spacing (h = {h:.3g}) causes this: lower the noise "
+            "(e.g. average repeated measurements), or use fewer, wider-spaced stations; a "
+            "smoothing curvature method cannot help, as the chords are formed first. "
+            "Otherwise the centerline is sampled too coarsely for its bending: sample it more "
+            "densely")
     return Chords(s=s, h=np.diff(s), angle=ang, length=length)
 
 
@@ -860,7 +869,8 @@ def frame_curvature(s: np.ndarray, frames: np.ndarray, *, order: int = 6,
     if np.any(ang > np.pi / 2):
         j = int(np.flatnonzero(ang > np.pi / 2)[0])
         raise ValueError(f"frames {j} and {j + 1} differ by {math.degrees(ang[j]):.1f} "
-                         f"degrees (> 90): sample the rod more densely")
+                         "degrees (> 90): sample the rod more densely (or, if the frames are "
+                         "noisy, lower their noise)")
     win = min(order + 1, s.size)
 
     def stations(incr: np.ndarray) -> np.ndarray:

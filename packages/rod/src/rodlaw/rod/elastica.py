@@ -69,14 +69,23 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.polynomial import Polynomial
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
 from scipy.special import ellipeinc, ellipj, ellipkinc, ellipkm1
 
-__all__ = ["ALPHA_MAX", "elastica_shape", "elastica_tip"]
+__all__ = ["ALPHA_MAX", "ALPHA_SERIES", "elastica_shape", "elastica_tip"]
 
 #: Largest supported load parameter ``alpha = |F| L^2 / EI`` for non-axial loads.
 ALPHA_MAX = 100.0
+
+#: Below this ``alpha`` the perturbation series replaces the elliptic integrals: their
+#: differences cancel to absolute round-off, which divided by ``lambda = sqrt(P / EI)``
+#: is an error of about ``eps L / sqrt(alpha)`` (0.3 L at alpha = 1e-30 before).
+ALPHA_SERIES = 1e-2
+
+#: Orders in alpha of the series (truncation error about alpha^(order + 1) L).
+_SERIES_ORDER = 9
 
 _EULER = math.pi**2 / 4.0
 
@@ -104,10 +113,43 @@ def _check_inputs(
     return length, EI, fx, fy
 
 
+def _series(gx: float, gy: float) -> Polynomial:
+    """theta(sigma), sigma = s / L in [0, 1], as a power series in the dimensionless load.
+
+    Picard iteration on ``theta'' = gx sin(theta) - gy cos(theta)`` (``g = F L^2 / EI``),
+    ``theta(0) = 0``, ``theta'(1) = 0``: each pass gains one order in alpha; an order-j term
+    has degree 2j in sigma, so truncating at degree ``2 (order + 1)`` loses only terms of
+    higher order.
+    """
+    deg = 2 * (_SERIES_ORDER + 1)
+    theta = Polynomial([0.0])
+    for _ in range(_SERIES_ORDER):
+        c, s = _cos_sin(theta, deg)
+        g = gx * s - gy * c
+        big_g = g.integ()
+        theta = (big_g - big_g(1.0)).integ()
+    return theta
+
+
+def _cos_sin(theta: Polynomial, deg: int) -> tuple[Polynomial, Polynomial]:
+    """Taylor series of cos and sin of a polynomial without constant term, truncated."""
+    c, s, term = Polynomial([1.0]), Polynomial([0.0]), Polynomial([1.0])
+    for j in range(1, _SERIES_ORDER + 2):
+        term = Polynomial((term * theta).coef[:deg + 1]) / j
+        if j % 2:
+            s = s + (-1.0) ** ((j - 1) // 2) * term
+        else:
+            c = c + (-1.0) ** (j // 2) * term
+    return c, s
+
+
 def _solve(length: float, EI: float, fx: float, fy: float) -> dict[str, Any]:
     """Solve the tip equation; return the parameters of the reduced solution."""
     P = math.hypot(fx, fy)
-    alpha = P * length**2 / EI
+    alpha = P / EI * length * length
+    if not math.isfinite(alpha):
+        raise ValueError(f"alpha = |F| L^2 / EI overflows (|F| = {P:.3g}, L = {length:.3g}, "
+                         f"EI = {EI:.3g}): supported are alpha <= {ALPHA_MAX:g}")
     base: dict[str, Any] = {"alpha": alpha, "P": P, "lambda": math.sqrt(P / EI)}
     if P == 0.0:
         return {**base, "kind": "straight", "force_angle": 0.0, "psi0": float("nan"), "k": 0.0}
@@ -136,6 +178,10 @@ def _solve(length: float, EI: float, fx: float, fy: float) -> dict[str, Any]:
     psi0 = math.pi - phiF if phiF > 0.0 else -math.pi - phiF
     sigma = 1.0 if psi0 > 0.0 else -1.0
     a0 = abs(psi0)  # reduced clamp angle in (0, pi)
+    if alpha < ALPHA_SERIES:
+        theta = _series(fx / EI * length * length, fy / EI * length * length)
+        return {**base, "kind": "series", "psi0": psi0, "theta": theta,
+                "k": math.sin(0.5 * (a0 + abs(float(theta(1.0)))))}
     lamL = math.sqrt(alpha)
     s0 = math.sin(0.5 * a0)
 
@@ -243,6 +289,14 @@ def elastica_tip(
             straight=True,
         )
         return out
+    if sol["kind"] == "series":
+        theta = sol["theta"]
+        c, sn = _cos_sin(theta, 2 * (_SERIES_ORDER + 1))
+        kappa0 = float(theta.deriv()(0.0)) / length
+        out.update(tip=length * np.array([float(c.integ()(1.0)), float(sn.integ()(1.0))]),
+                   tip_angle=float(theta(1.0)), root_moment=EI * kappa0,
+                   root_curvature=kappa0, straight=False)
+        return out
     lam, k, sigma = sol["lambda"], sol["k"], sol["sigma"]
     xi = (2.0 * (float(ellipeinc(0.5 * math.pi, k * k)) - sol["E0"]) - lam * length) / lam
     eta = sigma * 2.0 * sol["kc"] / lam
@@ -295,6 +349,12 @@ def elastica_shape(
     sol = _solve(length, EI, fx, fy)
     if sol["kind"] == "straight":
         return s_arr.copy(), np.zeros_like(s_arr), np.zeros_like(s_arr)
+    if sol["kind"] == "series":
+        theta = sol["theta"]
+        c, sn = _cos_sin(theta, 2 * (_SERIES_ORDER + 1))
+        sigma_s = s_arr / length
+        return (length * c.integ()(sigma_s), length * sn.integ()(sigma_s),
+                np.asarray(theta(sigma_s), dtype=float))
     lam, k, sigma = sol["lambda"], sol["k"], sol["sigma"]
     m = k * k
     u = lam * s_arr + sol["F0"]

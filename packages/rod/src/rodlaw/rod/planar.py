@@ -31,6 +31,7 @@ reach, ``|q| <= |M| + |F| L`` (:mod:`rodlaw.rod.fastlaw`).
 
 from __future__ import annotations
 
+import logging
 import math
 import warnings
 from collections.abc import Callable
@@ -44,6 +45,8 @@ from .fastlaw import probing, scalar_inverse
 from .laws import Law
 
 __all__ = ["PlanarSolution", "RodWarning", "ShootingError", "solve_planar"]
+
+log = logging.getLogger(__name__)
 
 
 class RodWarning(UserWarning):
@@ -73,10 +76,12 @@ class PlanarSolution:
     other_tip_angles : list of float
         Further tip angles that satisfy the clamp (unstable or not chosen).
     error_estimate : float
-        Clamp-angle residual of the returned solution and the inverse table's
-        tolerance, times the length, plus the integration error: the largest
-        position difference from the same final pass at 10x looser tolerances
-        (at least rtol x L) (length units).
+        Shooting: the clamp-angle residual plus the clamp angle's integration error (the
+        final pass against the same pass at 10x looser tolerances), times the length over
+        the slope of the clamp angle in the tip angle (when below 1); plus the inverse
+        table's curvature error times L^2; plus the integration error of the positions
+        (their largest difference between the two passes, at least rtol x L). Collocation:
+        the position change at the last doubling of the Chebyshev intervals. Length units.
     stable : bool or None
         No conjugate point along the rod (dead loads); None for follower loads.
     integrations : int
@@ -249,7 +254,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     others: list[float] = []
     stable: bool | None = None
     if follower:
-        tip, residual = 0.0, 0.0
+        tip, residual, slope = 0.0, 0.0, 1.0
     else:
         def g(t: float, tol: float = rtol) -> tuple[float, float]:
             y = shoot(t, ends, tol)[-1]
@@ -265,25 +270,45 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
                         explain)
             return float(y[-1, 1]) + t
 
-        grid = np.linspace(-math.pi, math.pi, scan + 1)
+        # scan the tip angles; where it finds no stable root (two close roots between samples
+        # cancel their sign changes), scan again at doubled density, up to 8x
+        fine = np.linspace(0.0, L, 201)
+        stab: dict[float, bool] = {}
+        n_scan = scan
+        grid = np.linspace(-math.pi, math.pi, n_scan + 1)
         vals = np.array([clamp_angle(t) for t in grid])
         count[0] += grid.size
-        roots: list[float] = []
-        for i in range(scan):
-            a, b, ga, gb = grid[i], grid[i + 1], vals[i], vals[i + 1]
-            if ga == 0:
-                roots.append(float(a))
-            elif ga * gb < 0:
-                roots.append(_refine(g, float(a), float(b), rtol))
-        roots = sorted(set(roots))
+        while True:
+            found = sorted(stab)
+            for i in range(n_scan):
+                a, b, ga, gb = grid[i], grid[i + 1], vals[i], vals[i + 1]
+                if any(a <= r <= b for r in found):
+                    continue
+                if ga == 0:
+                    root = float(a)
+                elif ga * gb < 0:
+                    root = _refine(g, float(a), float(b), rtol)
+                else:
+                    continue
+                stab[root] = bool(np.all(shoot(root, fine, rtol)[1:, 3] > 0))
+            if any(stab.values()) or n_scan >= 8 * scan:
+                break
+            log.debug("shooting: no stable tip angle among %d scanned: scanning %d",
+                      n_scan, 2 * n_scan)
+            mid = 0.5 * (grid[:-1] + grid[1:])
+            new = np.array([clamp_angle(t) for t in mid])
+            count[0] += mid.size
+            grid = np.insert(grid, np.arange(1, grid.size), mid)
+            vals = np.insert(vals, np.arange(1, vals.size), new)
+            n_scan *= 2
+        roots = sorted(stab)
         if not roots:
             why = explain()
             raise ShootingError(
-                "shooting found no tip angle in (-pi, pi] that satisfies the clamp; the load "
-                "may wind the rod more than half a turn: use method='collocation' or increase "
-                "scan" + (f". Likely cause: {why}" if why else ""))
-        fine = np.linspace(0.0, L, 201)
-        stab = {r: bool(np.all(shoot(r, fine, rtol)[1:, 3] > 0)) for r in roots}
+                "shooting found no tip angle in (-pi, pi] that satisfies the clamp (scanned "
+                f"{n_scan + 1} tip angles); the load may wind the rod more than half a turn: "
+                "use the collocation formulation (method='collocation'; rodlaw rod --method "
+                "collocation)" + (f". Likely cause: {why}" if why else ""))
         pick = [r for r in roots if stab[r]] or roots
         tip = min(pick, key=abs)
         stable = stab[tip]
@@ -293,7 +318,8 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
                 f"several tip angles satisfy the clamp: returned {tip:.6g} rad"
                 f"{' (stable)' if stable else ' (NO stable one found)'}, others "
                 f"{[round(r, 6) for r in others]}", RodWarning, stacklevel=2)
-        residual = abs(g(tip)[0])
+        residual, slope = g(tip)
+        residual = abs(residual)
     # Final pass: (q, theta, x, y) in the tip-angle-zero frame, at the stations and the clamp.
     gx, gy = (fx, fy) if follower else _tip_components(tip, fx, fy)
 
@@ -321,8 +347,16 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     loose = final(sp_all, min(10.0 * rtol, 1e-2), 10.0 * atol)
     count[0] += 2
     integration = float(np.max(np.hypot(loose[2] - ys[2], loose[3] - ys[3])))
+    # the clamp angle's integration error: it shifts the root (dead loads: by that error over
+    # the slope of the clamp angle in the tip angle) or the rigid rotation that puts the clamp
+    # at rest (follower loads); either turns the shape by that angle, moving it by up to L times
     y, clamp = ys[:, :-1], ys[:, -1]
     theta_clamp = float(clamp[1]) + tip  # global clamp angle: 0 for dead loads up to residual
+    # (dead loads: the final pass's own clamp angle is a residual too, its steps differ from
+    # the shooting's)
+    angle = (abs(float(loose[1, -1] - ys[1, -1]))
+             + max(residual, 0.0 if follower else abs(theta_clamp)))
+    turn = angle * L / min(1.0, abs(slope)) if slope != 0 else math.inf
     # rotate the tip-angle-zero frame by `tip`, then (follower) by -theta_clamp so that the
     # clamp tangent is +x; translate so that the clamp is at the origin
     rot = tip - (theta_clamp if follower else 0.0)
@@ -333,8 +367,8 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         s=s, positions=_place(y, shift), theta=theta,
         curvature=np.asarray(law.curvature(q), dtype=float), moment=q, tip_angle=float(rot),
         other_tip_angles=others,
-        error_estimate=float((residual + table_err / kscale) * L
-                             + max(rtol * L, integration)), stable=stable,
+        error_estimate=float(turn + table_err * L * L + max(rtol * L, integration)),
+        stable=stable,
         integrations=count[0], _at=lambda sv: _place(final(L - sv), shift))
 
 

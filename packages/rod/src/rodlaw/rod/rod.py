@@ -9,11 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import vector3
-from .collocation import solve_collocation
+from ._checks import check_scales, vector3
+from .collocation import CollocationError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
+from .fastlaw import probing
 from .laws import Law, LinearLaw, NotInvertibleError, check_law
-from .planar import PlanarSolution, solve_planar
+from .planar import PlanarSolution, ShootingError, solve_planar
 
 __all__ = ["Rod", "RodSolution", "planar_model", "solve_forward"]
 
@@ -111,6 +112,12 @@ class _Reflected:
 
 METHODS = ("auto", "elastica", "shooting", "collocation")
 
+#: The closed form's error estimate over L: measured at most 1.1e-13 against collocation at
+#: tol 1e-14 (alpha from 1e-2 to 100, 15 force directions; the error grows towards alpha =
+#: 100, where the elliptic modulus nears 1); below alpha = 1e-2 the series is exact to
+#: round-off.
+_ELASTICA_ERROR = 1e-12
+
 
 def planar_model(force: np.ndarray, moment: np.ndarray) -> str:
     """The smallest model the tip wrench needs: ``"planar-xy"``, ``"planar-xz"`` or ``"3d"``."""
@@ -148,7 +155,7 @@ def _planar_elastica(law: Law, length: float, f2: np.ndarray, s: np.ndarray
     tx, ty = tip["tip"]
     q = (tx - x) * f2[1] - (ty - y) * f2[0]
     return PlanarSolution(s=s, positions=pos, theta=theta, curvature=q / law.EI, moment=q,
-                          tip_angle=float(tip["tip_angle"]), error_estimate=1e-13 * length,
+                          tip_angle=float(tip["tip_angle"]), error_estimate=_ELASTICA_ERROR * length,
                           stable=True, method="elastica",
                           _at=lambda sv: np.stack([*elastica_shape(
                               length, float(law.EI), (float(f2[0]), float(f2[1])), sv)[:2],
@@ -157,7 +164,8 @@ def _planar_elastica(law: Law, length: float, f2: np.ndarray, s: np.ndarray
 
 def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
                   follower: bool = False, *, method: str = "auto", rtol: float = 1e-10,
-                  atol: float = 1e-12, stations: int | np.ndarray = 101) -> RodSolution:
+                  atol: float = 1e-12, stations: int | np.ndarray = 101,
+                  max_nodes: int = 512) -> RodSolution:
     """Shape of the clamped rod under a tip wrench, with the smallest model the loads need.
 
     Loads in the x-y plane (Fz = Mx = My = 0) use the planar model about a2,
@@ -184,6 +192,27 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
     stations : int or ndarray
         Number of equally spaced stations, or their arc lengths (strictly
         increasing in [0, L]).
+    max_nodes : int
+        Node budget of the collocation formulation: the largest number of
+        Chebyshev intervals (>= 8; cost grows as its cube). A shape that winds
+        many turns needs many intervals.
+
+    Returns
+    -------
+    RodSolution
+        Every number in it is finite; ``converged`` is True and ``stable`` says
+        whether the equilibrium is stable (None: not assessed).
+
+    Raises
+    ------
+    ValueError
+        Bad input, named with its valid range, before any work: also a length
+        or stiffness outside [1e-100, 1e100] or a load whose dimensionless size
+        (``|F| L^2 / EI``, ``|M| L / EI``) exceeds 1e12.
+    RuntimeError
+        No equilibrium found (:class:`~rodlaw.rod.planar.ShootingError`,
+        :class:`~rodlaw.rod.collocation.CollocationError`, or the 3-D shooting's
+        RuntimeError); the message says what to change.
     """
     f = vector3(force, "force")
     m = vector3(moment, "moment")
@@ -192,14 +221,19 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
     for name, v in (("rtol", rtol), ("atol", atol)):
         if not (np.isfinite(v) and 0 < v < 1):
             raise ValueError(f"{name} must be in (0, 1), got {v!r}")
+    if not (isinstance(max_nodes, int | np.integer) and not isinstance(max_nodes, bool)
+            and max_nodes >= 8):
+        raise ValueError(f"max_nodes must be an int >= 8, got {max_nodes!r}")
     L = float(rod.length)
+    check_scales(L, _zero_stiffness(rod), f, m)
     s = _stations(stations, L)
+    auto = method == "auto"
     model = planar_model(f, m)
     if model == "3d":
         if method in ("elastica", "collocation"):
             raise ValueError(f"method={method!r} is planar only; these loads need the 3-D model "
                              "(method='shooting' or 'auto')")
-        return _solve_3d(rod, f, m, follower, rtol, atol, s)
+        return _finite(_solve_3d(rod, f, m, follower, rtol, atol, s))
     if model == "planar-xy":
         law, f2, mp = rod.bending[1], np.array([f[0], f[1]]), float(m[2])
     else:  # x-z plane: planar coordinates (x, z), out-of-plane axis x cross z = -y
@@ -224,11 +258,50 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
         else:
             method = "shooting"
     if sol is None and method == "collocation":
-        sol = solve_collocation(law, L, f2, mp, follower=follower, tol=0.1 * rtol, stations=s)
+        sol = solve_collocation(law, L, f2, mp, follower=follower, tol=0.1 * rtol,
+                                nodes=min(32, max_nodes), max_nodes=max_nodes, stations=s)
     elif sol is None:
-        sol = solve_planar(law, L, np.array([f2[0], f2[1], 0.0]), mp, follower=follower,
-                           rtol=rtol, atol=atol, stations=s)
-    return _embed(sol, model)
+        try:
+            sol = solve_planar(law, L, np.array([f2[0], f2[1], 0.0]), mp, follower=follower,
+                               rtol=rtol, atol=atol, stations=s)
+        except ShootingError as exc:
+            if not auto:
+                raise
+            # auto: the collocation formulation solves what the shooting cannot (a rod that
+            # winds more than half a turn, a law whose inverse runs away)
+            log.info("shooting failed (%s): trying the collocation formulation", exc)
+            try:
+                sol = solve_collocation(law, L, f2, mp, follower=follower, tol=0.1 * rtol,
+                                        nodes=min(32, max_nodes), max_nodes=max_nodes,
+                                        stations=s)
+            except CollocationError as exc2:
+                raise CollocationError(
+                    f"no equilibrium found: shooting failed ({exc}), and so did the collocation "
+                    f"formulation ({exc2})") from exc2
+    return _finite(_embed(sol, model))
+
+
+def _zero_stiffness(rod: Rod) -> dict[str, float]:
+    """Each law's stiffness at zero curvature, by the name :class:`Rod` gives it."""
+    out = {}
+    for name, law in (("bending[0] (about a1)", rod.bending[0]),
+                      ("bending[1] (about a2)", rod.bending[1]),
+                      ("torsion (about a3)", rod.torsion)):
+        with probing():
+            out[name] = float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])
+    return out
+
+
+def _finite(sol: RodSolution) -> RodSolution:
+    """``sol`` if every number in it is finite; RuntimeError saying where otherwise."""
+    bad = [name for name in ("s", "positions", "frames", "tip_position", "tip_rotation",
+                             "moment", "curvature", "error_estimate")
+           if not np.all(np.isfinite(np.asarray(getattr(sol, name), dtype=float)))]
+    if bad:
+        raise RuntimeError(
+            f"the {sol.method} solve returned non-finite numbers ({', '.join(bad)}): no "
+            "trustworthy equilibrium was found; reduce the load, or try another method")
+    return sol
 
 
 def _embed(sol: PlanarSolution, model: str) -> RodSolution:

@@ -1,46 +1,109 @@
 """The ``rodlaw`` command.
 
-Every command takes ``--json``: stdout then holds exactly one JSON object;
-logs and progress go to stderr. Exit codes: 0 success, 1 bad input (the
-message names the parameter and its valid range), 2 a solve that did not
-converge (the JSON still prints, with ``converged: false``).
+Every command takes ``--json``: stdout then holds exactly one strict-JSON object (no NaN or
+Infinity) and nothing else, on every exit; logs, warnings and progress go to stderr. Exit
+codes:
+
+* 0 success (the result);
+* 1 bad input: ``{"error": "...", "parameter": "--force"}`` (``parameter`` is the option or
+  positional argument at fault, or null), one line ``error: ...`` on stderr;
+* 2 a solve or a study that did not converge, or an unexpected failure:
+  ``{"converged": false, "error": "...", ...}`` with what was computed;
+* 3 ``rodlaw bench --check``: an accuracy worse than the baseline;
+* 130 interrupted (Ctrl-C): ``{"error": "interrupted", "parameter": null, "interrupted": true}``.
+
+Under ``--json`` the command's own file descriptor 1 is pointed at stderr while it runs, so
+that nothing a library writes (Fortran's LAPACK messages, C code) can reach stdout; the JSON
+object is written to the real stdout at the end. Output paths are checked before any work.
+No failure prints a traceback unless ``-vv`` is given.
 
 Commands: ``rodlaw study``, ``rodlaw lattice``, ``rodlaw rod``, ``rodlaw estimate``,
-``rodlaw estimators``, ``rodlaw render`` and ``rodlaw bench`` (exit code 3: an accuracy
-worse than the baseline, with ``--check``).
+``rodlaw estimators``, ``rodlaw render`` and ``rodlaw bench``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
 import logging
 import math
+import os
 import re
 import sys
-from collections.abc import Callable, Sequence
+import traceback
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn, TextIO
 
-import numpy as np
+from ._output import check_output, json_text
 
 __all__ = ["main"]
 
 log = logging.getLogger("rodlaw")
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, EXIT_WORSE = 0, 1, 2, 3
+EXIT_INTERRUPTED = 130
 
 # options whose value is a comma-separated vector that may start with '-'
 _VECTOR_OPTIONS = ("--force", "--moment", "--tangent")
 _NUMBER_LIST = re.compile(r"^-?[0-9.]")
+#: Largest magnitude of a number typed on the command line, and smallest positive one: beyond
+#: them squares and products of the solvers overflow or underflow in double precision.
+_LARGEST, _SMALLEST = 1e100, 1e-100
 
 
 class BadInput(Exception):
-    """A command-line value outside its valid range (exit code 1)."""
+    """A command-line value outside its valid range (exit code 1).
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and what to change.
+    parameter : str or None
+        The option (``"--force"``) or positional argument (``"FILE"``) at fault, if one is.
+    """
+
+    def __init__(self, message: str, parameter: str | None = None) -> None:
+        super().__init__(message)
+        self.parameter = parameter
+
+
+class _ParserExit(Exception):
+    """argparse wanted to exit (``--help``): status and the text it printed."""
+
+    def __init__(self, status: int, text: str) -> None:
+        super().__init__(text)
+        self.status = status
+        self.text = text
+
+
+def _argparse_parameter(message: str) -> str | None:
+    """The option an argparse error message is about."""
+    for pattern in (r"argument ([^\s:]+)", r"arguments are required: ([^\s,]+)",
+                    r"unrecognized arguments: (\S+)", r"ambiguous option: ([^\s=]+)",
+                    r"one of the arguments ([^\s,]+)"):
+        m = re.search(pattern, message)
+        if m:
+            name = m.group(1).split("/")[0].split("=")[0]
+            return "COMMAND" if name == "command" else name
+    return None
 
 
 class _Parser(argparse.ArgumentParser):
+    capture_help = False  # under --json: help into the JSON object, not onto stdout
+
     def error(self, message: str) -> NoReturn:
-        raise BadInput(f"{self.prog}: {message}")
+        raise BadInput(f"{self.prog}: {message}", _argparse_parameter(message))
+
+    def exit(self, status: int = 0, message: str | None = None) -> NoReturn:
+        if not _Parser.capture_help:
+            super().exit(status, message)
+        raise _ParserExit(status, message or "")
+
+    def print_help(self, file: TextIO | None = None) -> None:
+        if _Parser.capture_help and file is None:
+            raise _ParserExit(0, self.format_help())
+        super().print_help(file)
 
 
 def _join_negative_vectors(argv: Sequence[str]) -> list[str]:
@@ -69,6 +132,10 @@ def _vector(name: str) -> Callable[[str], list[float]]:
         if len(values) != 3 or not all(math.isfinite(v) for v in values):
             raise argparse.ArgumentTypeError(
                 f"{name} must be three finite numbers x,y,z (e.g. 0,0.004,0), got {text!r}")
+        if any(abs(v) > _LARGEST for v in values):
+            raise argparse.ArgumentTypeError(
+                f"{name} must be three numbers of magnitude <= {_LARGEST:.0e} (beyond it the "
+                f"solvers' products overflow; rescale the units), got {text!r}")
         return values
     return parse
 
@@ -77,11 +144,11 @@ def _section(text: str) -> tuple[int, int]:
     m = re.fullmatch(r"\s*(\d+)\s*[xX*,]\s*(\d+)\s*", text)
     if not m:
         raise argparse.ArgumentTypeError(
-            f"section must be NYxNZ with integers >= 2 (e.g. 2x2), got {text!r}")
+            f"--section must be NYxNZ with integers >= 2 (e.g. 2x2), got {text!r}")
     ny, nz = int(m.group(1)), int(m.group(2))
     if ny < 2 or nz < 2:
         raise argparse.ArgumentTypeError(
-            f"section must be NYxNZ with integers >= 2 (e.g. 2x2), got {text!r}")
+            f"--section must be NYxNZ with integers >= 2 (e.g. 2x2), got {text!r}")
     return ny, nz
 
 
@@ -104,8 +171,24 @@ def _positive(name: str) -> Callable[[str], float]:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a number > 0, got {text!r}") from None
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
+        if not (math.isfinite(value) and _SMALLEST <= value <= _LARGEST):
+            raise argparse.ArgumentTypeError(
+                f"{name} must be a finite number in [{_SMALLEST:.0e}, {_LARGEST:.0e}] (> 0; "
+                f"beyond that range the solvers overflow: rescale the units), got {text!r}")
+        return value
+    return parse
+
+
+def _fraction(name: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{name} must be a number in (0, 1), got {text!r}") from None
+        if not (math.isfinite(value) and 0 < value < 1):
+            raise argparse.ArgumentTypeError(
+                f"{name} must be a relative tolerance in (0, 1), e.g. 1e-10, got {text!r}")
         return value
     return parse
 
@@ -116,19 +199,28 @@ def _load_steps(text: str) -> int | str:
     return _int_at_least("--load-steps", 1)(text)
 
 
-def _emit(obj: dict[str, Any], as_json: bool, out: TextIO, lines: list[str]) -> None:
-    if as_json:
-        out.write(json.dumps(obj, default=_jsonable) + "\n")
-    else:
-        out.write("\n".join(lines) + "\n")
+class _Sink:
+    """What a command prints: the JSON object and the lines for people."""
+
+    def __init__(self) -> None:
+        self.obj: dict[str, Any] | None = None
+        self.lines: list[str] = []
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+def _emit(obj: dict[str, Any], as_json: bool, out: _Sink, lines: list[str]) -> None:
+    """Hand the command's result to :func:`main`, which prints it once at the end."""
+    out.obj, out.lines = obj, lines
+
+
+def _output_file(path: str, option: str, suffix: str) -> str:
+    """Check an output file before any work (BadInput naming ``option``)."""
+    if not path.lower().endswith(suffix):
+        raise BadInput(f"{option} must name a {suffix} file, got {path!r}", option)
+    try:
+        check_output(path, name=option, folder=False)
+    except ValueError as exc:
+        raise BadInput(str(exc), option) from None
+    return path
 
 
 # ---------------------------------------------------------------------- lattice
@@ -152,8 +244,8 @@ def _add_lattice(sub: argparse._SubParsersAction) -> None:
                    help="loads keep their components in the tip frame (default: dead)")
     p.add_argument("--method", choices=("newton", "arc-length", "relaxation"), default="newton")
     p.add_argument("--solver", choices=("banded", "superlu"), default="banded")
-    p.add_argument("--rtol", type=_positive("--rtol"), default=None,
-                   help="relative force tolerance (default 1e-10)")
+    p.add_argument("--rtol", type=_fraction("--rtol"), default=None,
+                   help="relative force tolerance in (0, 1) (default 1e-10)")
     p.add_argument("--max-iter", type=_int_at_least("--max-iter", 1), default=30,
                    help="Newton iterations per load increment (default 30)")
     p.add_argument("--load-steps", type=_load_steps, default="auto",
@@ -163,11 +255,11 @@ def _add_lattice(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_run_lattice)
 
 
-def _run_lattice(args: argparse.Namespace, out: TextIO) -> int:
+def _run_lattice(args: argparse.Namespace, out: _Sink) -> int:
     from rodlaw.lattice import Lattice, TipLoad, solve_static
 
-    if args.save is not None and not str(args.save).endswith(".npz"):
-        raise BadInput(f"--save must name a .npz file, got {args.save!r}")
+    if args.save is not None:
+        _output_file(str(args.save), "--save", ".npz")
     lattice = Lattice.cantilever(cells=args.cells, section=args.section, spacing=args.spacing,
                                  stiffness=args.stiffness)
     load = TipLoad(force=args.force, moment=args.moment, follower=args.follower)
@@ -179,8 +271,16 @@ def _run_lattice(args: argparse.Namespace, out: TextIO) -> int:
     summary = eq.summary()
     summary["lattice"] = lattice.describe()
     summary["load"] = load.to_dict()
+    if not eq.converged:
+        summary["converged"] = False
+        summary.setdefault("error", f"the lattice solve did not converge: "
+                                    f"{eq.info.get('reason') or 'no reason given'}")
     if args.save is not None:
-        summary["saved"] = str(eq.save(args.save))
+        try:
+            summary["saved"] = str(eq.save(args.save))
+        except OSError as exc:
+            raise BadInput(f"--save {args.save!r}: cannot write it ({exc.strerror or exc})",
+                           "--save") from None
     tip = eq.tip_displacement
     lines = [
         f"lattice      {lattice!r}",
@@ -220,42 +320,67 @@ def _add_rod(sub: argparse._SubParsersAction) -> None:
                    help="loads keep their components in the tip frame (default: dead)")
     p.add_argument("--method", choices=("auto", "elastica", "shooting", "collocation"),
                    default="auto", help="formulation (default auto: the cheapest that applies)")
-    p.add_argument("--rtol", type=_positive("--rtol"), default=1e-10,
-                   help="integrator relative tolerance (default 1e-10)")
+    p.add_argument("--rtol", type=_fraction("--rtol"), default=1e-10,
+                   help="integrator relative tolerance in (0, 1) (default 1e-10)")
     p.add_argument("--stations", type=_int_at_least("--stations", 2), default=101,
                    help="output stations (default 101)")
     p.set_defaults(run=_run_rod)
 
 
-def _run_rod(args: argparse.Namespace, out: TextIO) -> int:
+def _dimensionless_loads(args: argparse.Namespace) -> None:
+    """Refuse loads whose dimensionless size |F| L^2 / EI or |M| L / EI overflows."""
+    stiff = min(args.stiffness, args.torsion or args.stiffness)
+    f = max(abs(v) for v in args.force)
+    m = max(abs(v) for v in args.moment)
+    for value, what, option in ((f, "|F| L^2 / EI", "--force"), (m, "|M| L / EI", "--moment")):
+        if value == 0:
+            continue
+        power = 2 if option == "--force" else 1
+        size = math.log10(value) + power * math.log10(args.length) - math.log10(stiff)
+        if size > math.log10(_LARGEST):
+            raise BadInput(f"{option} is too large for --length {args.length:g} and --stiffness "
+                           f"{stiff:g}: the dimensionless load {what} = 1e{size:.0f} exceeds "
+                           f"{_LARGEST:.0e}; reduce {option} or --length", option)
+
+
+def _run_rod(args: argparse.Namespace, out: _Sink) -> int:
     import time
 
     from rodlaw.rod import LinearLaw, Rod, solve_forward
 
-    if not args.rtol < 1:
-        raise BadInput(f"--rtol must be in (0, 1), got {args.rtol}")
+    _dimensionless_loads(args)
+    gj = args.torsion if args.torsion is not None else args.stiffness
     bend = LinearLaw(args.stiffness)
-    rod = Rod(args.length, bending=(bend, bend),
-              torsion=LinearLaw(args.torsion if args.torsion is not None else args.stiffness))
+    rod = Rod(args.length, bending=(bend, bend), torsion=LinearLaw(gj))
+    given = {"rod": {"length": args.length, "EI": args.stiffness, "GJ": gj},
+             "load": {"force": args.force, "moment": args.moment, "follower": args.follower},
+             "method": args.method}
     start = time.perf_counter()
-    sol = solve_forward(rod, force=args.force, moment=args.moment, follower=args.follower,
-                        method=args.method, rtol=args.rtol, atol=1e-2 * args.rtol,
-                        stations=args.stations)
+    try:
+        sol = solve_forward(rod, force=args.force, moment=args.moment, follower=args.follower,
+                            method=args.method, rtol=args.rtol, atol=1e-2 * args.rtol,
+                            stations=args.stations)
+    except RuntimeError as exc:  # ShootingError, CollocationError: no equilibrium found
+        reason = _cli_wording(str(exc), "rod")
+        _emit({"converged": False, "error": reason, **given,
+               "seconds": time.perf_counter() - start}, args.json, out,
+              ["converged    False", f"reason       {reason}"])
+        return EXIT_NOT_CONVERGED
     seconds = time.perf_counter() - start
     tip, rot = sol.tip_position, sol.tip_rotation
     summary = {
+        "converged": True,
         "tip_position": tip, "tip_rotation": rot, "model": sol.model, "method": sol.method,
         "seconds": seconds, "error_estimate": sol.error_estimate, "stable": sol.stable,
-        "rod": {"length": args.length, "EI": args.stiffness,
-                "GJ": args.torsion if args.torsion is not None else args.stiffness},
-        "load": {"force": args.force, "moment": args.moment, "follower": args.follower},
+        **given,
     }
+    summary["method"] = sol.method
+    estimate = ("n/a" if sol.error_estimate is None else f"{sol.error_estimate:.2g}")
     lines = [
-        f"rod          L = {args.length:g}, EI = {args.stiffness:g}, "
-        f"GJ = {summary['rod']['GJ']:g}",
+        f"rod          L = {args.length:g}, EI = {args.stiffness:g}, GJ = {gj:g}",
         f"load         force {args.force}, moment {args.moment}, "
         f"{'follower' if args.follower else 'dead'}",
-        f"model        {sol.model} ({sol.method}), error estimate {sol.error_estimate:.2g}",
+        f"model        {sol.model} ({sol.method}), error estimate {estimate}",
         f"stable       {'not assessed' if sol.stable is None else sol.stable}",
         f"tip          position ({tip[0]:.10g}, {tip[1]:.10g}, {tip[2]:.10g})",
         f"tip frame    a3 = ({rot[0, 2]:.8g}, {rot[1, 2]:.8g}, {rot[2, 2]:.8g})",
@@ -275,7 +400,7 @@ def _add_estimators(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_run_estimators)
 
 
-def _run_estimators(args: argparse.Namespace, out: TextIO) -> int:
+def _run_estimators(args: argparse.Namespace, out: _Sink) -> int:
     import warnings
 
     from rodlaw.estimators.registry import (
@@ -384,23 +509,29 @@ def _add_estimate(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_run_estimate)
 
 
-def _run_estimate(args: argparse.Namespace, out: TextIO) -> int:
+#: The curvature methods of the inverse (rodlaw.rod.curvature: METHODS and the filters
+#: registered by rodlaw.rod.inverse; a test keeps the two in step).
+CURVATURE_METHODS = ("tikhonov", "spline", "savgol", "fd", "kalman", "gdm")
+
+
+def _run_estimate(args: argparse.Namespace, out: _Sink) -> int:
+    if args.method not in CURVATURE_METHODS:
+        raise BadInput(f"--method must be one of {', '.join(CURVATURE_METHODS)} (the curvature "
+                       f"method of the inverse), got {args.method!r}", "--method")
+    if args.out is not None:
+        try:
+            check_output(args.out, name="--out", folder=True)
+        except ValueError as exc:
+            raise BadInput(str(exc), "--out") from None
+
     from rodlaw.study.estimate import estimate_law, read_shape
 
     points, s = read_shape(args.shape)
-    try:
-        res = estimate_law(points, args.force, args.moment, s=s,
-                           estimator=None if args.estimator == "auto" else args.estimator,
-                           method=args.method, tangent=args.tangent,
-                           tangent_tol=args.tangent_tol, out=args.out,
-                           render=not args.no_render, source=str(args.shape))
-    except ValueError as exc:
-        message = str(exc)
-        for name, option in (("out ", "--out "), ("tangent ", "--tangent "),
-                             ("method ", "--method ")):
-            if message.startswith(name):  # name the option the user typed
-                message = option + message[len(name):]
-        raise BadInput(message) from exc
+    res = estimate_law(points, args.force, args.moment, s=s,
+                       estimator=None if args.estimator == "auto" else args.estimator,
+                       method=args.method, tangent=args.tangent,
+                       tangent_tol=args.tangent_tol, out=args.out,
+                       render=not args.no_render, source=str(args.shape))
     par = res["parameters"]
     lines = [
         f"shape        {res['shape']} ({res['n_stations']} stations, L = {res['length']:.6g}, "
@@ -408,17 +539,20 @@ def _run_estimate(args: argparse.Namespace, out: TextIO) -> int:
         f"model {res['model']})",
         f"frame        {res['notes'][0].removeprefix('clamp frame: ')}",
         f"estimator    {res['estimator']} ({res['selection']})",
-        f"law          stiffness at zero {res['stiffness_at_zero']:.8g}, law RMS residual "
-        f"{res['law_rms_residual']:.3g}",
+        f"law          stiffness at zero {_nan_if_none(res['stiffness_at_zero']):.8g}, law RMS "
+        f"residual {_nan_if_none(res['law_rms_residual']):.3g} "
+        f"({100 * _nan_if_none(res['law_relative_residual']):.3g}% of the largest moment)",
         f"parameters   {par['chosen']}",
     ]
     for name, cand in res["candidates"].items():
         if "error" in cand:
             lines.append(f"  {name:<12} failed: {cand['error']}")
         else:
-            lines.append(f"  {name:<12} stiffness at zero {cand['stiffness_at_zero']:.8g}, "
-                         f"RMS residual {cand['law_rms_residual']:.3g}, CV error "
-                         f"{_nan_if_none(cand['parameters']['cv_error']):.3g}")
+            lines.append(f"  {name:<12} stiffness at zero "
+                         f"{_nan_if_none(cand['stiffness_at_zero']):.8g}, RMS residual "
+                         f"{_nan_if_none(cand['law_rms_residual']):.3g}, CV error "
+                         f"{_nan_if_none(cand['parameters']['cv_error']):.3g}"
+                         + (f" (excluded: {cand['excluded']})" if cand.get("excluded") else ""))
     if "out" in res:
         lines.append(f"wrote        {res['out']} ({', '.join(res['files'])})")
     lines.append("assumption   loaded at the tip only: q(s) = M + (r(L) - r(s)) x F")
@@ -448,8 +582,9 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
                    help="side: the bending plane (default); iso: isometric")
     p.add_argument("--size", type=_size, default=(800, 600),
                    help="image WIDTHxHEIGHT in pixels (default 800x600)")
-    p.add_argument("--color-by", default="strain",
-                   help="spring or node field to colour by (default strain; 'none': one colour)")
+    p.add_argument("--color-by", default=None,
+                   help="spring or node field to colour by (default: strain where the file has "
+                        "it, else one colour; 'none': one colour)")
     p.add_argument("--no-ghost", action="store_true", help="do not draw the undeformed lattice")
     p.add_argument("--max-springs", type=_int_at_least("--max-springs", 1), default=200_000,
                    help="draw at most this many springs one by one (default 200000)")
@@ -457,35 +592,33 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_run_render)
 
 
-def _run_render(args: argparse.Namespace, out: TextIO) -> int:
+def _run_render(args: argparse.Namespace, out: _Sink) -> int:
     from pathlib import Path
-
-    from rodlaw.viz import render_png
 
     source = Path(args.file)
     if source.suffix.lower() not in (".npz", ".vtu"):
-        raise BadInput(f"FILE must be a .npz (saved Equilibrium) or a .vtu, got {args.file!r}")
+        raise BadInput(f"FILE must be a .npz (saved Equilibrium) or a .vtu, got {args.file!r}",
+                       "FILE")
     if not source.is_file():
-        raise BadInput(f"FILE {args.file!r} does not exist")
-    if not str(args.out).lower().endswith(".png"):
-        raise BadInput(f"--out must name a .png file, got {args.out!r}")
-    color_by = None if args.color_by.lower() == "none" else args.color_by
-    try:
-        info = render_png(source, args.out, view=args.view, window_size=args.size,
-                          color_by=color_by, ghost=not args.no_ghost,
-                          max_springs=args.max_springs, title=args.title)
-    except ValueError as exc:
-        message = str(exc)
-        for name, option in (("color_by ", "--color-by "), ("path ", "--out "),
-                             ("max_springs ", "--max-springs ")):
-            if message.startswith(name):  # name the option the user typed
-                message = option + message[len(name):]
-        raise BadInput(message) from exc
+        raise BadInput(f"FILE {args.file!r} does not exist" if not source.exists() else
+                       f"FILE {args.file!r} is not a file", "FILE")
+    _output_file(str(args.out), "--out", ".png")
+    if args.color_by is None:
+        color_by = "auto"
+    else:
+        color_by = None if args.color_by.lower() == "none" else args.color_by
+
+    from rodlaw.viz import render_png
+
+    info = render_png(source, args.out, view=args.view, window_size=args.size,
+                      color_by=color_by, ghost=not args.no_ghost,
+                      max_springs=args.max_springs, title=args.title)
     info["out"] = info.pop("path")
     info["file"] = str(source)
     lines = [
         f"rendered     {info['out']} ({info['window_size'][0]}x{info['window_size'][1]}, "
-        f"{info['view']} view, coloured by {info['color_by']})",
+        f"{info['view']} view, "
+        + (f"coloured by {info['color_by']})" if info["color_by"] else "one colour)"),
         f"drew         {info['n_springs_drawn']} of {info['n_springs']} springs "
         f"(mode {info['mode']})",
         f"seconds      {info['seconds']:.3g}",
@@ -526,24 +659,15 @@ def _pct_or_na(value: float | None) -> str:
     return "n/a" if value is None else f"{100 * value:.4f}%"
 
 
-def _run_study(args: argparse.Namespace, out: TextIO) -> int:
-    from .pipeline import StudyConvergenceError, run_study
-    from .scene import load_scene
+def _num(value: Any, spec: str) -> str:
+    """``format(value, spec)``, or n/a for a missing or non-finite number."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a"
+    return format(value, spec)
 
-    def progress(message: str) -> None:
-        print(message, file=sys.stderr, flush=True)
 
-    try:  # run_study loads the scene after starting its chart helper (imports overlap)
-        result = run_study(args.scene, out=args.out, render=not args.no_render,
-                           progress=progress)
-    except StudyConvergenceError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        if args.json:
-            _emit({"converged": False, "error": str(exc),
-                   "scene": load_scene(args.scene).to_dict()}, True, out, [])
-        return EXIT_NOT_CONVERGED
-    scene = result.scene
-    m = result.metrics
+def _study_lines(m: dict[str, Any], scene: Any, out_dir: Any) -> list[str]:
+    """The human summary of a study's metrics."""
     ref = m["reference"]
     header = ("estimator", "basis", "EI(0)", "vs EI_int", "val RMS/L", "val max/L",
               "extrapolated")
@@ -555,8 +679,8 @@ def _run_study(args: argparse.Namespace, out: TextIO) -> int:
         mx = [v["centerline_max_error"] for v in vals if v.get("centerline_max_error")
               is not None]
         failed = len(rms) < len(vals)
-        rows.append((name, _short_basis(e["chosen"]), f"{e['stiffness_at_zero']:.6g}",
-                     f"{100 * e['relative_to_EI_interior']:+.3f}%",
+        rows.append((name, _short_basis(e["chosen"]), _num(e['stiffness_at_zero'], '.6g'),
+                     _pct_signed(e.get('relative_to_EI_interior')),
                      "failed" if failed else _pct_or_na(max(rms, default=None)),
                      "failed" if failed else _pct_or_na(max(mx, default=None)),
                      "yes" if any(v.get("extrapolated") for v in vals) else "no"))
@@ -568,28 +692,76 @@ def _run_study(args: argparse.Namespace, out: TextIO) -> int:
         mx = [v["centerline_max_error"] for v in vals if v.get("centerline_max_error")
               is not None]
         failed = len(rms) < len(vals) or not oe["success"]
-        rows.append(("output-error", oe["family"], f"{oe['stiffness_at_zero']:.6g}",
-                     f"{100 * oe['relative_to_EI_interior']:+.3f}%",
+        rows.append(("output-error", oe["family"], _num(oe['stiffness_at_zero'], '.6g'),
+                     _pct_signed(oe.get('relative_to_EI_interior')),
                      "failed" if failed else _pct_or_na(max(rms, default=None)),
                      "failed" if failed else _pct_or_na(max(mx, default=None)), "no"))
     width = [max(len(r[j]) for r in rows) for j in range(len(header))]
     table = ["  ".join(f"{c:<{width[j]}}" for j, c in enumerate(r)).rstrip() for r in rows]
-    best = "; ".join(f"validation load {i + 1}: EI {v['best_uniform']['EI'] or float('nan'):.6g}"
+    best = "; ".join(f"validation load {i + 1}: EI {_num(v['best_uniform']['EI'], '.6g')}"
                      f", RMS/L {_pct_or_na(v['best_uniform']['centerline_rms_error'])}"
                      for i, v in enumerate(m["validation"]))
     lines = [
         f"scene        {scene.name} ({scene.source}), model {m['model']} "
         f"({', '.join(m['models'])})",
-        f"reference    EI_interior {ref['EI_interior']:.6g}, tip deflection "
-        f"{ref['EI_tip_deflection']:.6g}, tip rotation {ref['EI_tip_rotation']:.6g}",
+        f"reference    EI_interior {_num(ref['EI_interior'], '.6g')}, tip deflection "
+        f"{_num(ref['EI_tip_deflection'], '.6g')}, tip rotation "
+        f"{_num(ref['EI_tip_rotation'], '.6g')}",
         "",
         *table,
         "(val: the worst over the validation loads of the centerline error over L)",
         f"best uniform {best}",
-        f"selected     {m['selected']['estimator']} ({_short_basis(m['selected']['chosen'])})",
+        f"selected     {_selected(m.get('selected'))}",
         f"seconds      {m['timings']['total']:.2f}",
-        f"report       {result.out / 'report.md'}",
+        f"report       {out_dir / 'report.md'}",
     ]
+    return lines
+
+
+def _pct_signed(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:+.3f}%"
+
+
+def _selected(sel: dict[str, Any] | None) -> str:
+    if not sel or not sel.get("estimator"):
+        return "none (every estimator was excluded; see the report)"
+    return f"{sel['estimator']} ({_short_basis(str(sel.get('chosen') or ''))})"
+
+
+def _run_study(args: argparse.Namespace, out: _Sink) -> int:
+    from .pipeline import StudyConvergenceError, run_study
+    from .scene import load_scene
+
+    def progress(message: str) -> None:
+        print(message, file=sys.stderr, flush=True)
+
+    if args.out is not None:
+        try:
+            check_output(args.out, name="--out", folder=True)
+        except ValueError as exc:
+            raise BadInput(str(exc), "--out") from None
+    try:  # run_study loads the scene after starting its chart helper (imports overlap)
+        result = run_study(args.scene, out=args.out, render=not args.no_render,
+                           progress=progress)
+    except StudyConvergenceError as exc:
+        partial: dict[str, Any] = {"converged": False, "error": str(exc)}
+        try:
+            partial["scene"] = load_scene(args.scene).to_dict()
+        except (ValueError, OSError):
+            partial["scene"] = None
+        _emit(partial, args.json, out, ["converged    False", f"reason       {exc}"])
+        return EXIT_NOT_CONVERGED
+    scene = result.scene
+    m = dict(result.metrics)
+    m["converged"] = bool(result.converged)
+    if not result.converged:
+        m.setdefault("error", "some validations or rod predictions failed (see "
+                              f"{result.out / 'report.md'})")
+    try:
+        lines = _study_lines(m, scene, result.out)
+    except (KeyError, TypeError, ValueError, IndexError) as exc:  # a partial metrics object
+        log.debug("study summary: %s", exc)
+        lines = [f"scene        {scene.name}", f"report       {result.out / 'report.md'}"]
     if not result.converged:
         lines.append("warning      some rod predictions failed (see the report)")
     _emit(m, args.json, out, lines)
@@ -637,7 +809,7 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_run_bench)
 
 
-def _run_bench(args: argparse.Namespace, out: TextIO) -> int:
+def _run_bench(args: argparse.Namespace, out: _Sink) -> int:
     from pathlib import Path
 
     from .bench import default_baseline, run_bench
@@ -698,17 +870,21 @@ def _run_bench(args: argparse.Namespace, out: TextIO) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="rodlaw", description=__doc__.split("\n\n")[0] if __doc__ else None)
     parser.add_argument("--version", action="store_true", help="print the version and exit")
+    parser.add_argument("--json", action="store_true", dest="json_first",
+                        help="print exactly one JSON object on stdout (also after a command)")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--json", action="store_true",
-                        help="print exactly one JSON object on stdout")
+                        help="print exactly one JSON object on stdout, on every exit")
     common.add_argument("-v", "--verbose", action="count", default=0,
-                        help="log progress to stderr (-vv for debug)")
+                        help="log progress to stderr (-vv for debug, and tracebacks)")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     sub._parser_class = _Parser  # type: ignore[attr-defined]
     orig = sub.add_parser
+    commands: dict[str, argparse.ArgumentParser] = {}
 
     def add_parser(name: str, **kw: Any) -> argparse.ArgumentParser:
-        return orig(name, parents=[common], **kw)
+        commands[name] = orig(name, parents=[common], **kw)
+        return commands[name]
 
     sub.add_parser = add_parser  # type: ignore[method-assign]
     _add_lattice(sub)
@@ -718,43 +894,300 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render(sub)
     _add_study(sub)
     _add_bench(sub)
+    parser.set_defaults(_commands=commands)
     return parser
 
 
-def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
-    """Run the command line; returns the exit code."""
-    out = sys.stdout if out is None else out
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    try:
-        args = parser.parse_args(_join_negative_vectors(argv))
-    except BadInput as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.version:
-        from importlib.metadata import version
+#: API parameter names (as library messages start with them) and their command-line
+#: spellings, where the CLI does not simply spell name_x as --name-x.
+_API_NAMES = {
+    "path": "--out", "window_size": "--size", "EI": "--stiffness", "GJ": "--torsion",
+    "bending": "--stiffness", "threads": "--blas-threads", "result": "FILE", "points": "--shape",
+    "shape": "--shape", "scene": "SCENE", "names": "BENCH", "bench": "BENCH", "view": "--view",
+}
+#: API options that the command line does not offer
+_API_ONLY = ("max_nodes", "plane_tol", "min_step")
+#: the path-valued arguments of each command and their spellings
+_PATH_ARGS = {"shape": "--shape", "file": "FILE", "scene": "SCENE", "out": "--out",
+              "save": "--save", "baseline": "--baseline"}
+_MEMORY_HINTS = {
+    "lattice": ("reduce --cells or --section", "--cells"),
+    "study": ("reduce [lattice] cells or section in the scene", "SCENE"),
+    "bench": ("run fewer benches, or with --quick", "BENCH"),
+    "render": ("reduce --size or --max-springs", "--max-springs"),
+    "estimate": ("use fewer stations in --shape", "--shape"),
+    "rod": ("reduce --stations", "--stations"),
+}
 
-        out.write(f"rodlaw-study {version('rodlaw-study')}\n")
-        return EXIT_OK
-    if args.command is None:
-        parser.print_help(sys.stderr)
-        return EXIT_BAD_INPUT
-    level = logging.WARNING - 10 * min(args.verbose, 2)
+
+def _spelling(name: str, options: set[str]) -> str | None:
+    """The command-line spelling of an API parameter name, if the command has one."""
+    if name in _API_NAMES and (_API_NAMES[name] in options or not
+                               _API_NAMES[name].startswith("--")):
+        return _API_NAMES[name]
+    option = "--" + name.replace("_", "-")
+    return option if option in options else None
+
+
+def _cli_wording(message: str, command: str | None,
+                 options: set[str] | None = None) -> str:
+    """A library message in the command line's words (options as the user types them)."""
+    options = options or set()
+    m = re.match(r"([A-Za-z_]\w*)(?=[\s:,.'(])", message)
+    if m and not message.startswith("--"):
+        option = _spelling(m.group(1), options)
+        if option is not None and option.startswith("--"):
+            message = option + message[m.end():]
+            pair = re.match(r"(--[\w-]+ and )([A-Za-z_]\w*)\b", message)  # "force and moment"
+            second = _spelling(pair.group(2), options) if pair else None
+            if pair and second and second.startswith("--"):
+                message = pair.group(1) + second + message[pair.end():]
+
+    def inline(match: re.Match[str]) -> str:
+        option = _spelling(match.group(1), options)
+        return f"{option} {match.group(3)}" if option and option.startswith("--") \
+            else match.group(0)
+
+    message = re.sub(r"\b([A-Za-z_]\w*)=(['\"]?)([\w.+-]+)\2", inline, message)
+    for name in _API_ONLY:
+        message = re.sub(rf"\b{name}\b(?! \(Python API only\))",
+                         f"{name} (Python API only)", message)
+    if command == "render":
+        message = message.replace("(or None for one colour)", "(or 'none' for one colour)")
+        message = message.replace("must be None (one colour)",
+                                  "must be 'none' (one colour) or left out")
+    return " ".join(message.split())  # one line
+
+
+def _parameter_of(message: str, args: argparse.Namespace | None,
+                  options: set[str]) -> str | None:
+    """The parameter a library message is about: the option it starts with, or the path."""
+    m = re.match(r"(--[\w-]+|[A-Z]+\b)", message)
+    if m and (m.group(1) in options or m.group(1) in ("FILE", "SCENE", "BENCH")):
+        return m.group(1)
+    m = re.match(r"(?:unknown |invalid )?([A-Za-z_]\w*)(?=[\s:,.'(])", message)
+    if m:
+        option = _spelling(m.group(1), options)
+        if option is not None:
+            return option
+    if args is not None:
+        for attr, spelling in _PATH_ARGS.items():
+            value = getattr(args, attr, None)
+            if isinstance(value, str | os.PathLike) and str(value) and \
+                    message.startswith(str(value)) and (spelling in options or
+                                                        not spelling.startswith("--")):
+                return spelling
+    return None
+
+
+def _path_parameter(filename: Any, args: argparse.Namespace | None) -> str | None:
+    if args is None or filename is None:
+        return None
+    name = os.path.abspath(os.fspath(filename))
+    for attr, spelling in _PATH_ARGS.items():
+        value = getattr(args, attr, None)
+        if isinstance(value, str | os.PathLike) and str(value):
+            mine = os.path.abspath(os.fspath(value))
+            if name == mine or name.startswith(mine + os.sep) or mine.startswith(name + os.sep):
+                return spelling
+    return None
+
+
+def _failure(exc: BaseException, command: str | None, args: argparse.Namespace | None,
+             options: set[str]) -> tuple[int, dict[str, Any]]:
+    """The exit code and the JSON object of a failure."""
+    import numpy as np
+
+    if isinstance(exc, KeyboardInterrupt):
+        return EXIT_INTERRUPTED, {"error": "interrupted (Ctrl-C); nothing was written",
+                                  "parameter": None, "interrupted": True}
+    if isinstance(exc, BadInput):
+        message = _cli_wording(str(exc), command, options)
+        return EXIT_BAD_INPUT, {"error": message, "parameter": exc.parameter or
+                                _parameter_of(message, args, options)}
+    if isinstance(exc, MemoryError):
+        hint, parameter = _MEMORY_HINTS.get(command or "", ("make the problem smaller", None))
+        return EXIT_BAD_INPUT, {"error": f"out of memory: the problem is too large for this "
+                                         f"machine; {hint}", "parameter": parameter}
+    if isinstance(exc, np.linalg.LinAlgError):
+        return EXIT_NOT_CONVERGED, {
+            "converged": False, "parameter": None,
+            "error": f"a linear-algebra step failed ({_cli_wording(str(exc), command)}): the "
+                     "problem is singular or too ill-conditioned at these inputs"}
+    if isinstance(exc, ValueError):
+        message = _cli_wording(str(exc), command, options)
+        parameter = _parameter_of(message, args, options)
+        if parameter is None and type(exc).__name__ == "SceneError":
+            parameter = "SCENE"
+        return EXIT_BAD_INPUT, {"error": message, "parameter": parameter}
+    if isinstance(exc, OSError):
+        where = exc.filename if exc.filename is not None else ""
+        parameter = _path_parameter(exc.filename, args)
+        what = f" {str(where)!r}" if where else ""
+        return EXIT_BAD_INPUT, {
+            "error": f"cannot access{what}: {exc.strerror or exc}"
+                     + (f"; check {parameter}" if parameter else ""),
+            "parameter": parameter}
+    if isinstance(exc, ArithmeticError):
+        return EXIT_BAD_INPUT, {
+            "error": f"a number overflowed or was undefined ({type(exc).__name__}: {exc}): the "
+                     "inputs are too large or too small in magnitude; rescale them (other units)",
+            "parameter": None}
+    if isinstance(exc, RuntimeError):  # a solve that found no equilibrium
+        return EXIT_NOT_CONVERGED, {"converged": False, "parameter": None,
+                                    "error": _cli_wording(str(exc), command, options)}
+    return EXIT_NOT_CONVERGED, {
+        "converged": False, "parameter": None,
+        "error": f"unexpected failure ({type(exc).__name__}: {' '.join(str(exc).split())}); "
+                 "rerun with -vv for the traceback and please report it"}
+
+
+@contextlib.contextmanager
+def _stdout_to_stderr(enabled: bool) -> Iterator[None]:
+    """Point file descriptor 1 (and sys.stdout) at stderr for the duration of the block.
+
+    Fortran and C code (LAPACK's ``xerbla``, VTK) write to descriptor 1 directly; under
+    ``--json`` nothing but the JSON object may reach stdout.
+    """
+    if not enabled:
+        yield
+        return
+    saved = None
+    try:
+        if sys.stdout is not None:
+            sys.stdout.flush()
+        saved = os.dup(1)
+        os.dup2(2, 1)
+    except (OSError, ValueError, AttributeError):  # no descriptors 1/2 (embedded): skip
+        if saved is not None:
+            os.close(saved)
+        saved = None
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        if saved is not None:
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def _verbosity(argv: Sequence[str]) -> int:
+    n = 0
+    for tok in argv:
+        if tok == "--verbose":
+            n += 1
+        elif re.fullmatch(r"-v+", tok):
+            n += len(tok) - 1
+    return n
+
+
+def _warning_lines(caught: list[warnings.WarningMessage]) -> list[str]:
+    seen: list[str] = []
+    for w in caught:
+        text = " ".join(str(w.message).split())
+        if text not in seen:
+            seen.append(text)
+    return seen
+
+
+def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
+    """Run the command line; returns the exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default ``sys.argv[1:]``).
+    out : text stream, optional
+        Where the result goes (default stdout); logs, warnings and errors go to stderr.
+
+    Returns
+    -------
+    int
+        0 success, 1 bad input, 2 not converged (or an unexpected failure), 3 worse than
+        the bench baseline (``--check``), 130 interrupted.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    stdout = sys.stdout if out is None else out
+    head = argv[:argv.index("--")] if "--" in argv else argv
+    as_json = "--json" in head
+    verbose = _verbosity(head)
+    sink = _Sink()
+    state: dict[str, Any] = {"command": None, "args": None, "options": set()}
+    error: dict[str, Any] | None = None
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("%(name)s: %(message)s"))
     root = logging.getLogger("rodlaw")
-    root.addHandler(handler)
-    root.setLevel(level)
+    with _stdout_to_stderr(as_json), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        try:
+            code = _dispatch(argv, as_json, sink, state, root, handler, verbose)
+        except SystemExit:
+            raise  # argparse's --help without --json: help on stdout, exit 0
+        except BaseException as exc:
+            code, error = _failure(exc, state["command"], state["args"], state["options"])
+            if verbose >= 2:
+                traceback.print_exception(exc, file=sys.stderr)
+        finally:
+            root.removeHandler(handler)
+    notes = _warning_lines(caught)
+    for text in notes:
+        print(f"warning: {text}", file=sys.stderr)
+    obj = error if error is not None else sink.obj
+    if error is None and code == EXIT_NOT_CONVERGED and obj is not None:
+        obj = dict(obj)  # a partial result: converged false and why, in the CLI's words
+        obj["converged"] = False
+        obj["error"] = _cli_wording(str(obj.get("error") or obj.get("reason") or
+                                        "did not converge"), state["command"],
+                                    state["options"])
+    if obj is not None and "error" in obj:
+        print(f"error: {obj['error']}", file=sys.stderr)
+    if as_json:
+        obj = dict(obj) if obj is not None else {"exit_code": code}
+        if notes:
+            listed = [str(w) for w in obj.get("warnings") or []]
+            obj["warnings"] = listed + [w for w in notes if w not in listed]
+        stdout.write(json_text(obj) + "\n")
+    elif error is None and sink.lines:
+        stdout.write("\n".join(sink.lines) + "\n")
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        stdout.flush()
+    return code
+
+
+def _dispatch(argv: list[str], as_json: bool, sink: _Sink, state: dict[str, Any],
+              root: logging.Logger, handler: logging.Handler, verbose: int) -> int:
+    """Parse and run one command (exceptions are turned into exits by :func:`main`)."""
+    parser = build_parser()
+    _Parser.capture_help = as_json
     try:
-        return int(args.run(args, out))
-    except (BadInput, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except RuntimeError as exc:  # a rod solve that found no equilibrium
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_NOT_CONVERGED
+        args = parser.parse_args(_join_negative_vectors(argv))
+    except _ParserExit as exc:  # --help under --json: the help text in the JSON object
+        sink.obj = {"help": exc.text}
+        return exc.status
     finally:
-        root.removeHandler(handler)
+        _Parser.capture_help = False
+    state["args"] = args
+    state["command"] = args.command
+    if args.command is not None:
+        commands = args._commands
+        state["options"] = {o for a in commands[args.command]._actions
+                            for o in a.option_strings if o.startswith("--")}
+    if args.version:
+        from importlib.metadata import version
+
+        text = f"rodlaw-study {version('rodlaw-study')}"
+        _emit({"version": version("rodlaw-study")}, as_json, sink, [text])
+        return EXIT_OK
+    if args.command is None:
+        if not as_json:
+            parser.print_help(sys.stderr)
+        raise BadInput("no command given: choose one of " + ", ".join(args._commands)
+                       + " (rodlaw --help)", "COMMAND")
+    root.addHandler(handler)
+    root.setLevel(logging.WARNING - 10 * min(args.verbose, 2))
+    return int(args.run(args, sink))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -83,6 +83,36 @@ The estimator (decided: the best built-in by cross-validation)
     (built-in or plugin; an unknown name raises the registry's error, which lists the
     available ones).
 
+Checks of the answer (decided: fail on a sign error, warn on a poor fit)
+    A law must explain the samples it came from, with a positive stiffness:
+
+    * **sign**: if the moment from the loads and the shape's curvature disagree in sign
+      (their weighted correlation ``sum w kappa q / sqrt(sum w kappa^2 sum w q^2)`` is <= 0),
+      the law would have a negative stiffness: a ``ValueError`` starting with ``force`` says
+      to check the sign of the force and moment and that the first row is the clamp;
+    * **fit**: a chosen law whose RMS residual exceeds :data:`POOR_FIT` (2%) of the largest
+      ``|q|`` of the samples is a :class:`PoorFitWarning` (measured on the paper's case-1
+      centerline, 31 stations: 0.04% clean, below 0.3% with point noise up to 0.1% of L,
+      0.9% to 8% with 0.3% of L, so the warning also fires on very noisy data; the same rows
+      listed tip first: 17% clean, 4% to 36% with noise; a tip moment of 0.03 that the shape
+      did not feel: 4% to 8%);
+    * **zero**: a law has ``Q(0) = 0``; if the samples reach within 10% of their curvature
+      range of zero and a cubic least-squares fit ``q = a + b kappa + ...`` (not held at 0)
+      gives ``|a|`` above :data:`ZERO_OFFSET` (5%) of the largest ``|q|``, a
+      :class:`PoorFitWarning` says the loads do not match the shape (measured: up to 3% on
+      correct loads with noise up to 0.3% of L; 10% for a tip moment of 0.01 the shape did
+      not feel, 25% for 0.03);
+    * **order**: when that residual exceeds 1% or another check warns, the rows are tried
+      in the reverse order with the same estimator; if that leaves a residual below 1% and at
+      least 10 times smaller, a ``ValueError`` (the file lists the tip first: the first row
+      must be the clamp; measured: 40 to 960 times smaller for the reversed case-1 rows with
+      noise up to 0.1% of L);
+    * **law**: a stiffness at zero <= 0 (or not finite), or a law that is not increasing
+      inside the fitted curvature range, is a :class:`PoorFitWarning`; ``estimator="auto"``
+      skips such candidates while another one is fine (``candidates[name]["excluded"]``).
+
+    Every warning is also listed under ``warnings`` in the result.
+
 Outputs
     :func:`estimate_law` returns a JSON-ready dict with at least ``estimator``,
     ``stiffness_at_zero`` (dQ/dkappa at kappa = 0, force x length^2), ``parameters``
@@ -101,13 +131,13 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
-import json
 import logging
 import math
 import os
 import secrets
 import shutil
 import time
+import warnings
 import zipfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -115,10 +145,16 @@ from typing import Any
 
 import numpy as np
 
+from ._output import check_output, json_ready, json_text
+
 __all__ = [
+    "MAX_MAGNITUDE",
     "MIN_STATIONS",
     "OUTPUT_FILES",
+    "POOR_FIT",
+    "ZERO_OFFSET",
     "ClampFrame",
+    "PoorFitWarning",
     "clamp_frame",
     "estimate_law",
     "read_shape",
@@ -128,6 +164,26 @@ log = logging.getLogger(__name__)
 
 MIN_STATIONS = 5
 OUTPUT_FILES = ("law.png", "samples.csv", "result.json")
+#: Largest magnitude of a coordinate or a load component, and smallest extent of a shape:
+#: beyond them squares and products of lengths overflow or underflow in double precision.
+MAX_MAGNITUDE = 1e100
+#: A law whose RMS residual exceeds this fraction of the largest |moment| explains the
+#: samples poorly (module notes).
+POOR_FIT = 0.02
+#: A moment at zero curvature (of a cubic fit) above this fraction of the largest |moment|
+#: means the loads do not match the shape (module notes).
+ZERO_OFFSET = 0.05
+_REVERSED_GAIN = 10.0  # the reversed rows must explain the samples this much better,
+_REVERSED_GOOD = 0.01  # and this well
+_SUSPECT = 0.01  # a relative residual above this (or a defect) tries the rows reversed
+
+
+class PoorFitWarning(UserWarning):
+    """The estimated law explains its samples poorly, or is unphysical (module notes).
+
+    A rodlaw-specific warning (a test suite running with ``filterwarnings = error`` asserts it
+    with ``pytest.warns``); the same text is listed under ``warnings`` in the result.
+    """
 
 CSV_SUFFIXES = (".csv", ".txt", ".dat")
 NPZ_SUFFIXES = (".npz",)
@@ -353,11 +409,10 @@ def _read_meshio(path: Path) -> tuple[np.ndarray, list[np.ndarray], np.ndarray |
 def _read_pyvista(path: Path) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None]:
     import pyvista as pv
 
+    from rodlaw.viz import read_vtk
+
     where = str(path)
-    try:
-        mesh = pv.read(str(path))
-    except Exception as exc:  # VTK raises many types
-        raise ValueError(f"{where}: not a readable VTK file ({exc})") from None
+    mesh = read_vtk(path)  # quiet; a ValueError naming the file if VTK cannot read it
     if mesh is None or not hasattr(mesh, "points") or mesh.n_points == 0:
         raise ValueError(f"{where}: empty (no points)")
     chains: list[np.ndarray] = []
@@ -449,6 +504,7 @@ def _check_shape(points: Any, s: Any, where: str) -> tuple[np.ndarray, np.ndarra
     if bad.any():
         raise ValueError(f"{where}: NaN or infinity at station {int(np.flatnonzero(bad)[0])} "
                          "(0 = the clamp); every coordinate must be finite")
+    _check_scale(p, where)
     chord = np.linalg.norm(np.diff(p, axis=0), axis=1)
     if np.any(chord == 0):
         j = int(np.flatnonzero(chord == 0)[0])
@@ -466,6 +522,9 @@ def _check_shape(points: Any, s: Any, where: str) -> tuple[np.ndarray, np.ndarra
         if not np.all(np.isfinite(s_arr)):
             j = int(np.flatnonzero(~np.isfinite(s_arr))[0])
             raise ValueError(f"{where}: s is NaN or infinite at station {j}")
+        if np.max(np.abs(s_arr)) > MAX_MAGNITUDE:
+            raise ValueError(f"{where}: s reaches {np.max(np.abs(s_arr)):.3g}, beyond "
+                             f"{MAX_MAGNITUDE:.0e}: rescale the shape (other length units)")
         step = np.diff(s_arr)
         if np.any(step <= 0):
             j = int(np.flatnonzero(step <= 0)[0])
@@ -491,6 +550,19 @@ def _check_shape(points: Any, s: Any, where: str) -> tuple[np.ndarray, np.ndarra
                          f"{j + 1}-{j + 2}); list the stations in order from the clamp, "
                          "finely enough to resolve the bending")
     return p, s_arr
+
+
+def _check_scale(p: np.ndarray, where: str) -> None:
+    """Coordinates whose squares would overflow, or a shape too small to resolve."""
+    big = float(np.max(np.abs(p)))
+    extent = float(np.max(np.abs(p - p[0])))
+    if big > MAX_MAGNITUDE or (0 < extent < 1 / MAX_MAGNITUDE):
+        what = (f"coordinates up to {big:.3g} in magnitude" if big > MAX_MAGNITUDE else
+                f"a shape only {extent:.3g} across")
+        raise ValueError(f"{where}: {what}: outside the range the inverse computes with "
+                         f"(|coordinate| <= {MAX_MAGNITUDE:.0e}, extent >= "
+                         f"{1 / MAX_MAGNITUDE:.0e}, so that squares of lengths stay finite); "
+                         "rescale the shape (other length units) and the loads with it")
 
 
 # ============================================================================ clamp frame
@@ -652,7 +724,7 @@ def clamp_frame(points: Any, *, tangent: Any = None, tangent_tol: float = 1e-4) 
     angle = _angle_to_x(t)
     limit = max(float(tangent_tol), unc)
     poor = ("; the data determine the clamp tangent poorly (uncertainty > 1e-3 rad): if the "
-            "clamp direction is known, give it (tangent)" if unc > 1e-3 else "")
+            "clamp direction is known, give it (tangent=, --tangent)" if unc > 1e-3 else "")
     if angle <= limit:
         how = (f"not rotated: the estimated clamp tangent is +x within {angle:.2g} rad "
                f"(<= max(tangent_tol, its uncertainty {unc:.2g} rad)){poor}")
@@ -667,23 +739,6 @@ def clamp_frame(points: Any, *, tangent: Any = None, tangent_tol: float = 1e-4) 
 
 
 # ============================================================================ estimating
-def _plain(obj: Any) -> Any:
-    """JSON-ready copy: numpy scalars and arrays to Python, non-finite floats to None."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _plain(obj.item())
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if obj is None or isinstance(obj, bool | int | str):
-        return obj
-    return str(obj)
-
-
 def _stiffness_at_zero(est: Any) -> float:
     zero = np.zeros(1)
     if callable(getattr(est, "derivative", None)):
@@ -691,6 +746,14 @@ def _stiffness_at_zero(est: Any) -> float:
     h = 1e-6 * max(float(np.ptp(getattr(est, "domain_", (-1.0, 1.0)))), 1e-12)
     q = np.asarray(est.predict(np.array([-h, h])), dtype=float)
     return float((q[1] - q[0]) / (2 * h))
+
+
+def _slopes(est: Any, kappa: np.ndarray) -> np.ndarray:
+    """dQ/dkappa of a fitted estimator on a grid over the fitted curvature range."""
+    grid = np.linspace(float(kappa.min()), float(kappa.max()), 201)
+    if callable(getattr(est, "derivative", None)):
+        return np.asarray(est.derivative(grid), dtype=float).reshape(-1)
+    return np.gradient(np.asarray(est.predict(grid), dtype=float).reshape(-1), grid)
 
 
 def _cv_of(est: Any) -> tuple[float, float]:
@@ -712,6 +775,11 @@ def _n_coef(est: Any) -> int:
     return int(n)
 
 
+def _relative(residual: float, y: np.ndarray) -> float:
+    scale = float(np.max(np.abs(y)))
+    return residual / scale if scale > 0 else 0.0
+
+
 def _summary(name: str, est: Any, X: np.ndarray, y: np.ndarray, w: np.ndarray,
              source: str) -> dict[str, Any]:
     r = y - np.asarray(est.predict(X), dtype=float)
@@ -720,11 +788,16 @@ def _summary(name: str, est: Any, X: np.ndarray, y: np.ndarray, w: np.ndarray,
     settings = {k: v for k, v in est.get_params().items()
                 if v is None or isinstance(v, bool | int | float | str)} if hasattr(
                     est, "get_params") else {}
+    rms = float(np.sqrt(np.sum(w * r * r) / np.sum(w)))
+    kappa = X if X.ndim == 1 else X[:, 0]
+    slopes = _slopes(est, kappa)
     return {
         "estimator": name, "source": source,
         "stiffness_at_zero": _stiffness_at_zero(est),
-        "law_rms_residual": float(np.sqrt(np.sum(w * r * r) / np.sum(w))),
+        "law_rms_residual": rms,
+        "law_relative_residual": _relative(rms, y),
         "law_max_residual": float(np.max(np.abs(r))),
+        "monotone": bool(np.all(slopes > 0)),
         "parameters": {
             "complexity": getattr(est, "complexity_", None),
             "chosen": getattr(est, "selection_", None) or "fixed by the estimator",
@@ -736,23 +809,47 @@ def _summary(name: str, est: Any, X: np.ndarray, y: np.ndarray, w: np.ndarray,
     }
 
 
+def _defects(c: dict[str, Any]) -> list[str]:
+    """What makes a candidate law unphysical (empty if nothing)."""
+    out = []
+    k0 = c["stiffness_at_zero"]
+    if not (math.isfinite(k0) and k0 > 0):
+        out.append(f"stiffness at zero {k0:.6g} <= 0" if math.isfinite(k0) else
+                   "stiffness at zero not finite")
+    if not c["monotone"]:
+        out.append("not increasing inside the fitted curvature range")
+    return out
+
+
 def _pick(fits: dict[str, dict[str, Any]]) -> tuple[str, str]:
-    """The auto choice: fewest coefficients within one SE of the best CV error."""
+    """The auto choice: fewest coefficients within one SE of the best CV error.
+
+    Candidates with a defect (:func:`_defects`) are skipped while another one has none; the
+    skipped ones get ``excluded`` (why).
+    """
+    sound = {n: f for n, f in fits.items() if not _defects(f)}
+    for n, f in fits.items():
+        f["excluded"] = None if n in sound or not sound else "; ".join(_defects(f))
+    pool = sound or fits
+    excluded = sorted(set(fits) - set(pool))
+    why_not = [f"{n} ({fits[n]['excluded']})" for n in excluded]
+    skipped = f"; excluded: {', '.join(why_not)}" if excluded else ""
     cv = {n: (f["parameters"]["cv_error"], f["parameters"]["cv_std_error"])
-          for n, f in fits.items()}
+          for n, f in pool.items()}
     scored = {n: v for n, v in cv.items() if math.isfinite(v[0])}
     if not scored:
-        name = min(fits, key=lambda n: fits[n]["law_rms_residual"])
-        return name, "the smallest law RMS residual (no estimator reported a CV error)"
+        name = min(pool, key=lambda n: pool[n]["law_rms_residual"])
+        return name, ("the smallest law RMS residual (no estimator reported a CV error)"
+                      + skipped)
     best = min(scored, key=lambda n: scored[n][0])
     mean, se = scored[best]
     limit = mean + (se if math.isfinite(se) else 0.0)
     adequate = [n for n, (m, _) in scored.items() if m <= limit]
-    name = min(adequate, key=lambda n: (fits[n]["parameters"]["n_coefficients"], scored[n][0],
+    name = min(adequate, key=lambda n: (pool[n]["parameters"]["n_coefficients"], scored[n][0],
                                         n))
     why = (f"auto: the fewest coefficients among the built-in estimators whose CV error is "
            f"within one standard error of the best ({best}: {mean:.3g} + {se:.2g}); "
-           f"candidates: {', '.join(sorted(fits))}")
+           f"candidates: {', '.join(sorted(fits))}{skipped}")
     return name, why
 
 
@@ -775,6 +872,81 @@ def _model_name(inv: Any) -> str:
     if alpha == math.pi / 2:
         return "planar-xz"
     return "planar"
+
+
+_FRAMES_HINT = "; 3-D inversion needs frames="
+_PLANAR_HINT = ("the shape and the loads must lie in one plane through the clamp tangent: a "
+                "centerline alone cannot split 3-D bending and twist")
+
+
+def _invert(p: np.ndarray, s: np.ndarray | None, f_file: np.ndarray, m_file: np.ndarray,
+            method: str, tangent: Any, tangent_tol: float, label: str
+            ) -> tuple[ClampFrame, np.ndarray, np.ndarray, np.ndarray, Any]:
+    """Clamp frame, points and loads in it, and the inverse (messages for the user)."""
+    from rodlaw.rod import invert_shape
+
+    frame = clamp_frame(p, tangent=tangent, tangent_tol=tangent_tol)
+    pc = frame.apply(p)
+    f, m = frame.rotation @ f_file, frame.rotation @ m_file
+    if not np.any(f) and not np.any(m):
+        raise ValueError("force and moment are both zero: an unloaded shape carries no moment "
+                         "and says nothing about the law")
+    try:
+        inv = invert_shape(pc, f, m, s=s, method=method)
+    except ValueError as exc:
+        message = str(exc)
+        if message.startswith("method "):  # an unknown curvature method: say only that
+            raise ValueError(message.replace(" or a callable f(s, theta) -> kappa", "")
+                             ) from None
+        planar = _FRAMES_HINT in message
+        if planar:  # the inverse's own hint names an option estimate does not have
+            message = message.split(_FRAMES_HINT)[0].replace("plane_tol", "the tolerance")
+        raise ValueError(f"{label}: cannot invert the shape under force {f_file.tolist()}, "
+                         f"moment {m_file.tolist()} (clamp frame: {f.tolist()}, "
+                         f"{m.tolist()}): {message}"
+                         + (f" ({_PLANAR_HINT})" if planar else "")) from exc
+    return frame, pc, f, m, inv
+
+
+def _sign_agreement(samples: Any) -> float:
+    """Weighted correlation of curvature and moment about 0 (NaN if either vanishes)."""
+    k, q, w = samples.kappa, samples.moment, samples.weight
+    den = math.sqrt(float(np.sum(w * k * k)) * float(np.sum(w * q * q)))
+    return float(np.sum(w * k * q)) / den if den > 0 else float("nan")
+
+
+def _check_sign(samples: Any, label: str) -> float:
+    c = _sign_agreement(samples)
+    if c <= 0:
+        raise ValueError(
+            f"force and moment disagree in sign with the shape ({label}): the bending moment "
+            f"they give along it, q(s) = M + (r(L) - r(s)) x F, has the opposite sign to its "
+            f"curvature (weighted correlation {c:.2f}), so the law would have a negative "
+            "stiffness; check the sign of the force and the moment (the loads that bent this "
+            "shape, in the file's frame) and that the first row is the clamp")
+    return c
+
+
+def _reversed_fit(p: np.ndarray, s: np.ndarray | None, f_file: np.ndarray,
+                  m_file: np.ndarray, method: str, tangent_tol: float, name: str,
+                  label: str) -> float | None:
+    """Relative residual of the same estimator with the rows reversed (None if it fails)."""
+    from rodlaw.estimators import from_samples
+
+    rev_s = None if s is None else s[-1] - s[::-1]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            *_, inv = _invert(p[::-1].copy(), rev_s, f_file, m_file, method, None,
+                              tangent_tol, label)
+            X, y, w, groups, ss = from_samples(inv.planar)
+            if _sign_agreement(inv.planar) <= 0:
+                return None
+            est = _fit(name, X, y, w, groups, ss)
+            r = y - np.asarray(est.predict(X), dtype=float)
+    except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError):
+        return None
+    return _relative(float(np.sqrt(np.sum(w * r * r) / np.sum(w))), y)
 
 
 def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: Any = None,
@@ -807,7 +979,7 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
         See :func:`clamp_frame` (rad, default 1e-4).
     out : path-like or None
         Folder to write ``law.png``, ``samples.csv`` and ``result.json`` into, whole or not
-        at all (its parents are created).
+        at all (its parents are created); checked before any work.
     render : bool
         Draw ``law.png`` (only with ``out``).
     source : str or None
@@ -818,17 +990,26 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
     dict
         JSON-ready: ``estimator``, ``stiffness_at_zero`` (force x length^2),
         ``parameters`` {``complexity``, ``chosen``, ``coefficients``, ...},
-        ``law_rms_residual`` (force x length), ``n_stations``, ``model``, ``notes``, plus
-        ``shape``, ``length``, ``s_source``, ``load``, ``frame``, ``inverse``,
+        ``law_rms_residual`` (force x length), ``law_relative_residual`` (over the largest
+        ``|q|``), ``n_stations``, ``model``, ``notes``, ``warnings``, plus ``shape``,
+        ``length``, ``s_source``, ``load``, ``frame``, ``inverse``, ``sign_agreement``,
         ``curvature_range``, ``moment_range``, ``candidates``, ``selection``, ``seconds``,
         and ``out`` and ``files`` when written.
+
+    Warns
+    -----
+    PoorFitWarning
+        The law explains the samples poorly, has a stiffness <= 0 at zero or is not
+        increasing inside the fitted range (module notes); also listed under ``warnings``.
 
     Raises
     ------
     ValueError
         Bad shape, loads or options; a shape or load that is not planar (a centerline alone
-        cannot split 3-D bending); an unknown estimator (the registry's message lists the
-        available ones); an estimator that cannot fit; an unusable ``out``.
+        cannot split 3-D bending); loads whose moment disagrees in sign with the curvature
+        (message starting with ``force``); rows that fit far better reversed (the tip listed
+        first); an unknown estimator (the registry's message lists the available ones); an
+        estimator that cannot fit; an unusable ``out``.
     """
     start = time.perf_counter()
     label = source or "points"
@@ -836,31 +1017,30 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
 
     f_file = vector3(force, "force")
     m_file = vector3(moment, "moment")
+    for name_, vec in (("force", f_file), ("moment", m_file)):
+        if np.max(np.abs(vec)) > MAX_MAGNITUDE:
+            raise ValueError(f"{name_} {vec.tolist()} has a component beyond "
+                             f"{MAX_MAGNITUDE:.0e} in magnitude; rescale the loads (and the "
+                             "shape) to other units")
     if estimator is not None and not isinstance(estimator, str):
         raise ValueError(f"estimator must be a registered name or None (auto), got "
                          f"{estimator!r}")
     auto = estimator is None or estimator == "auto"
     out_path = _check_out(out) if out is not None else None
     p, s_arr = _check_shape(points, s, label)
-    frame = clamp_frame(p, tangent=tangent, tangent_tol=tangent_tol)
-    pc = frame.apply(p)
-    f, m = frame.rotation @ f_file, frame.rotation @ m_file
-    if not np.any(f) and not np.any(m):
-        raise ValueError("force and moment are both zero: an unloaded shape carries no moment "
-                         "and says nothing about the law")
+    if auto:
+        from rodlaw.estimators import available
+    else:
+        from rodlaw.estimators.registry import get
 
-    from rodlaw.estimators import available, from_samples
-    from rodlaw.rod import invert_shape
-
-    try:
-        inv = invert_shape(pc, f, m, s=s_arr, method=method)
-    except ValueError as exc:
-        raise ValueError(f"{label}: cannot invert the shape under force {f_file.tolist()}, "
-                         f"moment {m_file.tolist()} (clamp frame: {f.tolist()}, "
-                         f"{m.tolist()}): {exc} (the shape and the loads must lie in one plane "
-                         "through the clamp tangent: a centerline alone cannot split 3-D bending "
-                         "and twist)") from exc
+        given = get(str(estimator))  # UnknownEstimatorError (a ValueError) lists the valid
+    frame, pc, f, m, inv = _invert(p, s_arr, f_file, m_file, method, tangent, tangent_tol,
+                                   label)
     samples = inv.planar
+    agreement = _check_sign(samples, label)
+
+    from rodlaw.estimators import from_samples
+
     X, y, w, groups, ss = from_samples(samples)
     notes = [frame.note]
     candidates: dict[str, dict[str, Any]] = {}
@@ -882,14 +1062,23 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
                              + "; ".join(c["error"] for c in candidates.values()))
         name, selection = _pick(ok)
     else:
-        from rodlaw.estimators.registry import get
-
         name = str(estimator)
-        info = get(name)  # UnknownEstimatorError (a ValueError) lists the available ones
         fitted[name] = _fit(name, X, y, w, groups, ss)
-        candidates[name] = _summary(name, fitted[name], X, y, w, info.source)
+        candidates[name] = _summary(name, fitted[name], X, y, w, given.source)
         selection = "given by the user"
     chosen = candidates[name]
+    found = _judge(chosen, samples, label)
+    if chosen["law_relative_residual"] > _SUSPECT or found:
+        rel_rev = _reversed_fit(p, s_arr, f_file, m_file, method, tangent_tol, name, label)
+        if rel_rev is not None and rel_rev <= _REVERSED_GOOD and \
+                rel_rev * _REVERSED_GAIN <= chosen["law_relative_residual"]:
+            raise ValueError(
+                f"{label}: the rows look listed from the tip: the {name} law leaves an RMS "
+                f"residual of {100 * chosen['law_relative_residual']:.3g}% of the largest "
+                f"moment, and only {100 * rel_rev:.3g}% with the rows reversed; the first row "
+                "must be the clamp: reverse the rows")
+    for text in found:
+        warnings.warn(text, PoorFitWarning, stacklevel=2)
     if s_arr is None:
         notes.append("no arc length in the input: the cumulative chord length is used (short "
                      "by about sum kappa^2 h^3 / 24 for a curved shape)")
@@ -901,9 +1090,11 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
         "stiffness_at_zero": chosen["stiffness_at_zero"],
         "parameters": chosen["parameters"],
         "law_rms_residual": chosen["law_rms_residual"],
+        "law_relative_residual": chosen["law_relative_residual"],
         "n_stations": int(pc.shape[0]),
         "model": _model_name(inv),
         "notes": notes,
+        "warnings": found,
         "shape": source,
         "length": float(inv.s[-1]),
         "s_source": inv.s_source,
@@ -916,6 +1107,7 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
                     "plane_angle": inv.plane_angle,
                     "plane_normal": None if inv.plane_normal is None else
                     inv.plane_normal.tolist()},
+        "sign_agreement": agreement,
         "curvature_range": [float(samples.kappa.min()), float(samples.kappa.max())],
         "moment_range": [float(samples.moment.min()), float(samples.moment.max())],
         "candidates": candidates,
@@ -935,12 +1127,54 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
             writers["law.png"] = lambda path: _write_chart(path, samples, shown, title)
         result["seconds"] = time.perf_counter() - start
         writers["result.json"] = lambda path: path.write_text(
-            json.dumps(_plain(result), indent=2) + "\n", encoding="utf-8")
+            json_text(result, indent=2) + "\n", encoding="utf-8")
         _write_folder(out_path, writers)
     result["seconds"] = time.perf_counter() - start
     log.info("%s: %s, stiffness at zero %.6g, law RMS residual %.3g (%.3f s)", label, name,
              result["stiffness_at_zero"], result["law_rms_residual"], result["seconds"])
-    return _plain(result)
+    return json_ready(result)
+
+
+def _zero_offset(samples: Any) -> float | None:
+    """q at kappa = 0 of a weighted cubic fit over the largest |q| (None: not near 0)."""
+    k, q, w = samples.kappa, samples.moment, samples.weight
+    span = float(np.max(np.abs(k)))
+    top = float(np.max(np.abs(q)))
+    if span == 0 or top == 0 or float(np.min(np.abs(k))) > 0.1 * float(np.ptp(k)):
+        return None
+    a = np.vander(k / span, 4, increasing=True) * np.sqrt(w)[:, None]
+    coef, *_ = np.linalg.lstsq(a, q * np.sqrt(w), rcond=None)
+    return float(coef[0]) / top
+
+
+def _judge(chosen: dict[str, Any], samples: Any, label: str) -> list[str]:
+    """Warnings about the chosen law (module notes: checks of the answer)."""
+    found = []
+    name = chosen["estimator"]
+    rel = chosen["law_relative_residual"]
+    offset = _zero_offset(samples)
+    if offset is not None and abs(offset) > ZERO_OFFSET:
+        found.append(
+            f"{label}: the moment does not vanish where the curvature does: a cubic fit of "
+            f"the samples gives {100 * offset:+.3g}% of the largest moment at kappa = 0 (more "
+            f"than {100 * ZERO_OFFSET:g}%), while a law has Q(0) = 0: check the moment (a tip "
+            "moment the shape did not feel?) and the force")
+    if rel > POOR_FIT:
+        found.append(
+            f"{label}: the {name} law explains the samples poorly: its RMS residual is "
+            f"{100 * rel:.3g}% of the largest moment (more than {100 * POOR_FIT:g}%): are the "
+            "force and moment the loads that bent this shape (in the file's frame, about the "
+            "tip point)? is the first row the clamp? is the shape loaded at its tip only? (very "
+            "noisy shapes also fit poorly)")
+    kappa = samples.kappa
+    for defect in _defects(chosen):
+        hint = ("the samples' curvature range [{:.3g}, {:.3g}] {}".format(
+            float(kappa.min()), float(kappa.max()),
+            "does not reach 0, so the stiffness at zero is an extrapolation" if
+            kappa.min() > 0 or kappa.max() < 0 else "includes 0"))
+        found.append(f"{label}: the {name} law is unphysical: {defect} ({hint}); try another "
+                     "estimator, or a smoother curvature method")
+    return found
 
 
 # ============================================================================ writing
@@ -950,15 +1184,13 @@ def _check_out(out: str | os.PathLike[str]) -> Path:
         raise ValueError(f"out must name a folder to create or replace, got {str(out)!r}")
     if path.exists() and not path.is_dir():
         raise ValueError(f"out {str(path)!r} exists and is not a folder")
+    check_output(path, name="out", folder=True)
     if path.is_dir():
         foreign = sorted(p.name for p in path.iterdir() if p.name not in OUTPUT_FILES)
         if foreign:
             raise ValueError(f"out {str(path)!r} holds files that rodlaw estimate did not write "
                              f"({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}); "
                              "choose a new or empty folder")
-    parent = path.parent
-    if parent.exists() and not parent.is_dir():
-        raise ValueError(f"out {str(path)!r}: {str(parent)!r} is not a folder")
     return path
 
 

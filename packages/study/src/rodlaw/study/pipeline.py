@@ -17,7 +17,20 @@ DESIGN.md, seed paper sections 3-4):
    compare the centerlines at the lattice stations, ``e_i = |c_i - r(s_i)| / L``; the best a
    uniform (linear) law can do is found by a 1-D minimization of the same error over EI;
 6. compare the inverse's curvature and moment samples with the lattice's own section-frame
-   curvature and section resultants (the ground truth the paper could not show).
+   curvature and section resultants (the ground truth the paper could not show);
+7. select one estimator (``metrics["selected"]``): the smallest cross-validation error among
+   the candidates that are not excluded (a failed fit or validation prediction, a stiffness at
+   zero <= 0, a law not monotone on its fitted range unless the samples show the kink); each
+   candidate says why it was excluded.
+
+Failures are loud, never a silent wrong answer. A calibration shape whose centerline stretches
+by more than :data:`MAX_CENTERLINE_STRETCH` of L (the inextensible rod cannot represent it), or
+that the inverse cannot invert, raises :class:`CalibrationShapeError`. A validation load whose
+lattice equilibrium is unstable (``stable is False``; None, not assessed, is recorded) or
+stretched that much is a failed validation: no prediction is compared with it and no
+centerline error is reported (null). A rod prediction without a stable equilibrium is a
+failed prediction. The study then fails (``converged`` False, ``metrics["failures"]`` says
+why), and its outputs are still written; so it does when no estimator is left to select.
 
 Every step is timed. The results go to a folder that is built beside its final place and
 renamed into it only when complete (:func:`rodlaw.study.report.write_outputs`).
@@ -44,7 +57,9 @@ import numpy as np
 
 from .scene import LoadSpec, Scene, SceneError, load_scene
 
-__all__ = ["ROD_ATOL", "ROD_RTOL", "StudyConvergenceError", "StudyResult", "run_study"]
+__all__ = ["KINK_MIN_SPAN", "KINK_MOMENT_TOL", "MAX_CENTERLINE_STRETCH", "MIN_RELATIVE_STIFFNESS",
+           "ROD_ATOL", "ROD_RTOL", "CalibrationShapeError", "StudyConvergenceError",
+           "StudyResult", "run_study"]
 
 log = logging.getLogger("rodlaw.study")
 
@@ -60,8 +75,32 @@ _AXIS_INDEX = {"bend1": 0, "bend2": 1, "twist": 2}
 _PLANE_AXIS = {"xy": "bend2", "xz": "bend1"}
 
 
+#: Largest relative change of a lattice centerline's length, ``|arc length / L - 1|``, that the
+#: inextensible rod model is taken to represent (the paper's case 1: 0.04%). A calibration shape
+#: beyond it is refused (:class:`CalibrationShapeError`); a validation load beyond it is a
+#: failed validation.
+MAX_CENTERLINE_STRETCH = 0.01
+#: A law's stiffness counts as not positive where it is below this fraction of its largest
+#: stiffness on the fitted range (e.g. a sine's zero slope at a quarter period, 1e-17).
+MIN_RELATIVE_STIFFNESS = 1e-6
+#: A law that is not monotone on its fitted range is accepted (a kink) only when the
+#: calibration samples show its maximum: past the curvature where its stiffness first vanishes,
+#: the samples must span at least this fraction of that side's curvature range ...
+KINK_MIN_SPAN = 0.1
+#: ... and none of their moments may exceed the law's maximum by more than this many law RMS
+#: residuals.
+KINK_MOMENT_TOL = 3.0
+
+
 class StudyConvergenceError(RuntimeError):
-    """A lattice solve of the study did not reach equilibrium (nothing is written)."""
+    """The study failed for physical reasons: a lattice solve did not reach equilibrium, or a
+    calibration shape cannot be used (nothing is written; ``rodlaw study`` exits 2)."""
+
+
+class CalibrationShapeError(StudyConvergenceError):
+    """A calibration shape the lattice solved but the study cannot use: it lies outside the rod
+    model's assumptions (its centerline stretches more than :data:`MAX_CENTERLINE_STRETCH`), or
+    the inverse cannot invert it (e.g. the measurement noise is too large)."""
 
 
 Progress = Callable[[str], None]
@@ -80,7 +119,10 @@ class StudyResult:
     scene : Scene
         The scene as run.
     converged : bool
-        False if a forward rod prediction failed (its validation entry says why).
+        False when the study failed (``metrics["failures"]`` says why): a validation load whose
+        lattice reference is unstable or stretched beyond the rod model, a uniform-law or
+        output-error prediction that failed, or no estimator left to select. A failed
+        prediction of an estimator that is not selected is recorded, not a failure.
     files : list of str
         Names of the files written into ``out``.
     calibration, validation : list of Equilibrium
@@ -153,11 +195,42 @@ def _solve_lattice(lattice: Any, load: LoadSpec, what: str) -> Any:
     return eq
 
 
+def _centerline_stretch(eq: Any) -> float:
+    """``arc length / L - 1`` of the lattice's centerline (the polyline of the layer means)."""
+    value = getattr(eq, "centerline_stretch", None)  # rodlaw.lattice's own, where it has one
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    s, c = eq.centerline()
+    arc = float(np.sum(np.linalg.norm(np.diff(np.asarray(c, dtype=float), axis=0), axis=1)))
+    return arc / float(np.asarray(s, dtype=float)[-1]) - 1.0
+
+
+def _stretch_text(stretch: float) -> str:
+    return (f"the lattice's centerline {'stretches' if stretch > 0 else 'shortens'} by "
+            f"{100 * abs(stretch):.3g}% of L, more than the {100 * MAX_CENTERLINE_STRETCH:g}% "
+            "the inextensible rod model can represent")
+
+
+def _reference_failure(eq: Any) -> str | None:
+    """Why a validation lattice cannot be compared with a rod prediction (None: it can)."""
+    why = []
+    if eq.stable is False:
+        why.append("the lattice's equilibrium under this load is unstable (e.g. past "
+                   "buckling): the rod's stable prediction would be compared with another "
+                   "equilibrium branch; use a smaller load, or add a small imperfection to it "
+                   "(e.g. a transverse force) so that the lattice finds the stable branch")
+    stretch = _centerline_stretch(eq)
+    if abs(stretch) > MAX_CENTERLINE_STRETCH:
+        why.append(f"{_stretch_text(stretch)}; use a smaller load")
+    return "; ".join(why) or None
+
+
 def _lattice_summary(eq: Any) -> dict[str, Any]:
     return {"converged": bool(eq.converged), "stable": eq.stable,
             "iterations": int(eq.iterations), "load_steps": int(eq.load_steps),
             "residual": float(eq.residual),
-            "tip_displacement": [float(v) for v in eq.tip_displacement]}
+            "tip_displacement": [float(v) for v in eq.tip_displacement],
+            "centerline_stretch": _centerline_stretch(eq)}
 
 
 # ----------------------------------------------------------------------------- 2-3: measure
@@ -190,6 +263,23 @@ def _measure(eq: Any, load: LoadSpec, scene: Scene, rng: np.random.Generator) ->
         rot = fr.rotations[-1]  # type: ignore[union-attr]
         force, moment = rot @ force, rot @ moment
     return _Measured(s, points, frames, force, moment)
+
+
+def _inverse_hint(scene: Scene) -> str:
+    """What to change in the scene when the inverse cannot invert a measured shape."""
+    noise = scene.measurement.noise
+    idx = scene.station_index()
+    h = float(idx[1] - idx[0]) * scene.lattice.spacing
+    if noise > 0:
+        return (f". The scene's [measurement] noise = {noise:g} per coordinate is "
+                f"{noise / h:.3g} times the measured station spacing h = {h:g}: lower "
+                "[measurement] noise well below h, or measure fewer, wider-spaced stations "
+                "([measurement] stations)")
+    if scene.measurement.stations is not None:
+        return (". Measure more stations ([measurement] stations, or omit it to measure "
+                "every lattice station), or use a smaller calibration load")
+    return (". Every lattice station is measured already: the shape turns too sharply "
+            "between them; use a smaller calibration load (or more cells)")
 
 
 def _invert(m: _Measured, noise: float) -> Any:
@@ -309,6 +399,18 @@ def _predict(rod: Any, load: LoadSpec, s: np.ndarray) -> Any:
                          rtol=ROD_RTOL, atol=ROD_ATOL, stations=s)
 
 
+def _stable_prediction(rod: Any, load: LoadSpec, s: np.ndarray) -> tuple[Any, str | None]:
+    """The rod's prediction, or (None, why) when it failed or found no stable equilibrium."""
+    try:
+        sol = _predict(rod, load, s)
+    except (RuntimeError, ValueError, ArithmeticError) as exc:
+        return None, str(exc)
+    if sol.stable is False:
+        return None, ("the rod model found no stable equilibrium under this load (the one it "
+                      "returned is unstable), so its shape is not a prediction of the lattice")
+    return sol, None
+
+
 def _uniform_rod(length: float, ei: float, gj: float) -> Any:
     from rodlaw.rod import LinearLaw, Rod
 
@@ -321,19 +423,112 @@ def _best_uniform(load: LoadSpec, s: np.ndarray, c: np.ndarray, length: float, e
     from scipy.optimize import minimize_scalar
 
     def rms(ei: float) -> float:
-        try:
-            sol = _predict(_uniform_rod(length, ei, gj_ratio * ei), load, s)
-        except (RuntimeError, ValueError):
-            return float("inf")
-        return _rms(_centerline_errors(c, sol.positions, length))
+        sol, _ = _stable_prediction(_uniform_rod(length, ei, gj_ratio * ei), load, s)
+        return float("inf") if sol is None else _rms(_centerline_errors(c, sol.positions,
+                                                                         length))
 
     res = minimize_scalar(rms, bounds=(0.5 * ei_ref, 2.0 * ei_ref), method="bounded",
                           options={"xatol": UNIFORM_XTOL * ei_ref})
     ei = float(res.x)
-    sol = _predict(_uniform_rod(length, ei, gj_ratio * ei), load, s)
+    sol, why = _stable_prediction(_uniform_rod(length, ei, gj_ratio * ei), load, s)
+    if sol is None:
+        raise RuntimeError(f"the best uniform law (EI = {ei:.6g}): {why}")
     e = _centerline_errors(c, sol.positions, length)
     return {"EI": ei, "centerline_rms_error": _rms(e), "centerline_max_error": float(e.max()),
             "evaluations": int(res.nfev)}, sol
+
+
+def _law_checks(laws: dict[str, Any], infos: dict[str, dict[str, Any]],
+                samples: dict[str, list[Any]], axes: list[str]) -> dict[str, Any]:
+    """Whether a fitted law may be selected: a positive stiffness at zero, and monotone on its
+    fitted range unless the calibration samples show its maximum (a kink).
+
+    Returns
+    -------
+    dict
+        ``excluded``: the reasons (empty: selectable); ``law_check``: for the metrics,
+        ``{"monotone", "not_monotone_at": [lo, hi] | None, "kink_in_data"}`` of each axis
+        (the axis's own dict when one axis is fitted).
+    """
+    from rodlaw.estimators import from_samples
+
+    excluded: list[str] = []
+    report: dict[str, Any] = {}
+    for axis in axes:
+        law, info = laws[axis], infos[axis]
+        label = f" ({axis})" if len(axes) > 1 else ""
+        ei0 = info["stiffness_at_zero"]
+        if not (math.isfinite(ei0) and ei0 > 0):
+            excluded.append(f"its stiffness at zero curvature{label} is EI(0) = {ei0:.4g} <= 0 "
+                            "(a law must resist bending: moment and curvature of one sign)")
+        lo, hi = law.domain
+        k = np.linspace(lo, hi, 1025)
+        q, dq = (np.asarray(law.moment(k), dtype=float), np.asarray(law.stiffness(k), float))
+        floor = MIN_RELATIVE_STIFFNESS * float(np.max(np.abs(dq)))
+        bad = ~(dq > floor)
+        bad[1:] |= ~(np.diff(q) > 0)
+        entry: dict[str, Any] = {"monotone": not bool(bad.any()), "not_monotone_at": None,
+                                 "kink_in_data": None}
+        if bad.any():
+            runs = _runs(k, bad)
+            entry["not_monotone_at"] = runs
+            X, y, _, _, _ = from_samples(samples[axis])
+            X = np.asarray(X, dtype=float)
+            shown = _kink_in_data(law, k, bad, X[:, 0] if X.ndim > 1 else X,
+                                  np.asarray(y, dtype=float), info["law_rms_residual"])
+            entry["kink_in_data"] = shown
+            if not shown:
+                where = " and ".join(f"[{a:.4g}, {b:.4g}]" for a, b in runs[:3]) + (
+                    f" and {len(runs) - 3} more" if len(runs) > 3 else "")
+                excluded.append(
+                    f"it is not monotone inside its fitted range{label} [{lo:.4g}, {hi:.4g}] "
+                    f"(stiffness <= 0 or the moment decreasing at kappa in {where}), and no "
+                    "calibration load reached that maximum of the law (the samples do not "
+                    "show a kink there)")
+        report[axis] = entry
+    return {"excluded": excluded, "law_check": report[axes[0]] if len(axes) == 1 else report}
+
+
+def _runs(k: np.ndarray, bad: np.ndarray) -> list[list[float]]:
+    """The intervals ``[k_first, k_last]`` of the runs of consecutive True in ``bad``."""
+    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [[float(k[a]), float(k[b])] for a, b in zip(starts, stops, strict=True)]
+
+
+def _short_error(text: str, limit: int = 200) -> str:
+    """The first ``limit`` characters of an error message (the whole one is recorded too)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3].rstrip() + "..."
+
+
+def _kink_in_data(law: Any, k: np.ndarray, bad: np.ndarray, kappa: np.ndarray,
+                  moment: np.ndarray, residual: float) -> bool:
+    """True when the calibration samples show the law's loss of monotonicity on each side.
+
+    On each side of zero where the law stops increasing (first at the grid point ``k*``; its
+    largest moment magnitude up to there ``Q*``), the samples beyond ``k*`` must span at least
+    :data:`KINK_MIN_SPAN` of that side's curvature range and stay at or below ``Q*`` (within
+    :data:`KINK_MOMENT_TOL` law RMS residuals, and the law's change over one grid step): a load
+    that reached the maximum. A law that only turns down at the ends of the data, or wiggles
+    inside them while the samples keep rising, fails this.
+    """
+    step = float(np.max(np.abs(law.stiffness(k)))) * float(k[1] - k[0])  # grid resolution
+    tol = KINK_MOMENT_TOL * float(residual if math.isfinite(residual) else 0.0) + step
+    for sign in (1.0, -1.0):
+        side = bad & (sign * k > 0)
+        if not side.any():
+            continue
+        k_star = float(k[side][np.argmin(sign * k[side])])
+        before = (sign * k >= 0) & (sign * k <= sign * k_star)
+        q_star = float(np.max(sign * np.asarray(law.moment(k[before]), dtype=float)))  # |peak|
+        beyond = sign * kappa >= sign * k_star
+        far = float(np.max(sign * kappa)) if kappa.size else 0.0
+        if not beyond.any() or far <= 0 or far - sign * k_star < KINK_MIN_SPAN * far:
+            return False
+        if float(np.max(sign * moment[beyond])) > q_star + tol:
+            return False
+    return True
 
 
 def _extrapolation(sol: Any, est_by_axis: dict[str, Any], planar_axis: str | None
@@ -434,12 +629,19 @@ def _section_law_error(est: Any, eqs: list[Any], axis: str, cells: int) -> float
 
 # ----------------------------------------------------------------------------- the study
 def _check_out(final: Path) -> None:
+    """The output folder, before any work: ValueError naming ``out`` and what to change.
+
+    It must not be the current folder or one of its parents, exist as a file, lie below a file,
+    or be an existing folder that does not hold a previous study (it would be replaced); the
+    folder it is built in (its nearest existing parent) must be writable.
+    """
+    from ._output import check_output
+
     here = Path.cwd()
     if final == here or final in here.parents:
         raise ValueError(f"out {str(final)!r} is the current folder or one of its parents: it "
                          "would be replaced; give a folder of its own (e.g. rodlaw-out/NAME)")
-    if final.exists() and not final.is_dir():
-        raise ValueError(f"out {str(final)!r} exists and is not a folder")
+    check_output(final, name="out", folder=True)  # a file, below a file, not writable
     if final.is_dir() and any(final.iterdir()) and not (final / "metrics.json").is_file():
         raise ValueError(
             f"out {str(final)!r} is a folder that does not hold a previous rodlaw study "
@@ -473,9 +675,22 @@ def run_study(scene: Scene | str | os.PathLike[str], out: str | os.PathLike[str]
     SceneError
         A bad scene, or one the pipeline cannot run (e.g. a law no load calibrates).
     StudyConvergenceError
-        A lattice solve did not converge (nothing is written).
+        A lattice solve did not converge, or no estimator could be fitted (nothing is
+        written).
+    CalibrationShapeError
+        A calibration shape the study cannot use (a :class:`StudyConvergenceError`): its
+        centerline stretches by more than :data:`MAX_CENTERLINE_STRETCH` of L, or the inverse
+        cannot invert it (nothing is written).
     ValueError
-        An unusable ``out``, or bad data from a step (the message says which).
+        An unusable ``out`` (checked before any work; the message says what to change).
+
+    Notes
+    -----
+    Selection (``metrics["selected"]``) never picks an estimator whose fit or any validation
+    prediction failed, whose stiffness at zero is not positive, or whose law is not monotone
+    on its fitted range unless the calibration samples show that maximum (a kink); each
+    candidate says why it was excluded. With none left, ``selected.estimator`` is None and the
+    study failed (``converged`` False; the outputs are still written).
     """
     from .report import ChartWorker, Staging, law_job, write_outputs
 
@@ -550,8 +765,18 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
             other = "a1" if ref_axis == "a2" else "a2"
             reference[other] = {k: float(v) for k, v in
                                 stiffness_references(lattice, axis=other).items()}
-        cal_eqs = [_solve_lattice(lattice, ld, _describe_load("calibration", i, ld))
-                   for i, ld in enumerate(scene.calibration)]
+        cal_eqs = []
+        for i, ld in enumerate(scene.calibration):
+            what = _describe_load("calibration", i, ld)
+            eq = _solve_lattice(lattice, ld, what)
+            stretch = _centerline_stretch(eq)
+            if abs(stretch) > MAX_CENTERLINE_STRETCH:
+                raise CalibrationShapeError(
+                    f"{what}: {_stretch_text(stretch)} (the paper's case 1: 0.04%), so the law "
+                    "fitted to this shape would be wrong and it is not fitted; use a smaller "
+                    f"calibration load (|centerline stretch| <= {100 * MAX_CENTERLINE_STRETCH:g}% "
+                    "of L)")
+            cal_eqs.append(eq)
 
     # 2-3. measure and invert
     say(f"[2/6] measuring {n_cal} shape(s) (noise {scene.measurement.noise:g}, "
@@ -565,7 +790,10 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
             try:
                 inverses.append(_invert(m, scene.measurement.noise))
             except ValueError as exc:
-                raise SceneError(f"calibration load {i + 1}: the inverse failed: {exc}") from exc
+                raise CalibrationShapeError(
+                    f"{_describe_load('calibration', i, scene.calibration[i])}: the lattice "
+                    f"was solved, but the inverse cannot invert its measured shape: {exc}"
+                    f"{_inverse_hint(scene)}") from exc
 
     # which laws: the plane's bending axis (planar), both bending axes and torsion (3-D)
     s_min = scene.clamp_cells * scene.lattice.spacing
@@ -588,17 +816,36 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
                 "law about one axis does not give the other): add such a load or measure "
                 "frames")
 
-    # 4. fit every estimator
+    # 4. fit every estimator (a fit that fails is recorded and left out of the study)
     say(f"[3/6] fitting {len(scene.estimators)} estimator(s): {', '.join(scene.estimators)}")
     fitted: dict[str, dict[str, Any]] = {}
     infos: dict[str, dict[str, dict[str, Any]]] = {}
+    bend_laws: dict[str, dict[str, Any]] = {}
+    fit_failures: dict[str, str] = {}
     with timer("fit"):
         for name in scene.estimators:
-            fitted[name], infos[name] = {}, {}
+            try:
+                by_axis, info_axis = {}, {}
+                for axis in fit_axes:
+                    by_axis[axis], info_axis[axis] = _fit_axis(name, scene.odd, samples[axis])
+                laws_axis = {a: by_axis[a].to_law(warn=False, name=f"{name} ({a})")
+                             for a in fit_axes}
+            except (ValueError, RuntimeError, ArithmeticError) as exc:
+                fit_failures[name] = f"{type(exc).__name__}: {exc}"
+                log.error("%s: the fit failed: %s", name, exc)
+                continue
+            fitted[name], infos[name], bend_laws[name] = by_axis, info_axis, laws_axis
             for axis in fit_axes:
-                est, info = _fit_axis(name, scene.odd, samples[axis])
-                fitted[name][axis], infos[name][axis] = est, info
-                log.info("%s (%s): %s", name, axis, info["chosen"])
+                log.info("%s (%s): %s", name, axis, info_axis[axis]["chosen"])
+    if not fitted:
+        raise StudyConvergenceError(
+            "no estimator could be fitted to the calibration samples: "
+            + "; ".join(f"{n}: {why}" for n, why in fit_failures.items())
+            + "; use other estimators ([estimators] use), more stations or other calibration "
+              "loads")
+    names = list(fitted)
+    checks = {name: _law_checks(bend_laws[name], infos[name], samples, fit_axes)
+              for name in names}
     primary = planar_axis or ("bend2" if "bend2" in fit_axes else "bend1")
     with timer("output_error"):
         oe_fit, oe_entry = _output_error(scene, measured, plane, reference)
@@ -614,19 +861,20 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
     with timer("lattice"):
         for i, ld in enumerate(scene.validation):
             val_eqs.append(_solve_lattice(lattice, ld, _describe_load("validation", i, ld)))
-    predictions: dict[str, list[Any]] = {name: [] for name in scene.estimators}
-    val_rows: dict[str, list[dict[str, Any]]] = {name: [] for name in scene.estimators}
+    predictions: dict[str, list[Any]] = {name: [] for name in names}
+    val_rows: dict[str, list[dict[str, Any]]] = {name: [] for name in names}
+    #: per estimator, its own failed predictions (a failed validation reference is not one)
+    own_failures: dict[str, list[str]] = {name: [] for name in names}
     baselines: list[dict[str, Any]] = []
     uniform_sols: list[Any] = []
-    converged = True
+    failures: list[str] = []  # why the study failed (empty: it did not)
     torsion_note = None
     with timer("validate"):
         from rodlaw.rod import LinearLaw, Rod
 
         laws = {}
-        for name in scene.estimators:
-            by_axis = {a: fitted[name][a].to_law(warn=False, name=f"{name} ({a})")
-                       for a in fit_axes}
+        for name in names:
+            by_axis = bend_laws[name]
             law1 = by_axis.get("bend1", by_axis.get("bend2"))
             law2 = by_axis.get("bend2", by_axis.get("bend1"))
             ei0 = infos[name][primary]["stiffness_at_zero"]
@@ -635,41 +883,65 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
                                 "load that twists the rod): the torsion law is taken linear "
                                 "with GJ = the bending stiffness at zero; the 3-D predictions "
                                 "rest on that assumption")
-            tors = LinearLaw(gj if gj is not None else max(ei0, 1e-12))
+            tors = LinearLaw(gj if gj is not None else
+                             (ei0 if math.isfinite(ei0) and ei0 > 1e-12 else 1e-12))
             laws[name] = Rod(length=length, bending=(law1, law2), torsion=tors)
         gj_ratio = (gj / reference["EI_interior"]) if gj is not None else 1.0
+        ei_h = reference["EI_interior"]
         for i, (ld, veq) in enumerate(zip(scene.validation, val_eqs, strict=True)):
             s, c = veq.centerline()
-            for name in scene.estimators:
-                row: dict[str, Any] = {"force": list(ld.force), "moment": list(ld.moment),
-                                       "follower": ld.follower}
-                try:
-                    sol = _predict(laws[name], ld, s)
-                except (RuntimeError, ValueError) as exc:
-                    converged = False
-                    row.update({"converged": False, "error": str(exc),
-                                "centerline_rms_error": None, "centerline_max_error": None})
+            load_keys = {"force": list(ld.force), "moment": list(ld.moment),
+                         "follower": ld.follower}
+            entry: dict[str, Any] = {**load_keys, "lattice": _lattice_summary(veq)}
+            why = _reference_failure(veq)
+            entry["failed"] = why
+            if why is not None:  # nothing to compare with: no prediction, no error reported
+                failures.append(f"validation load {i + 1}: {why}")
+                log.error("validation load %d failed: %s", i + 1, why)
+                none = {"centerline_rms_error": None, "centerline_max_error": None,
+                        "error": why}
+                entry.update({"model": None, "best_uniform": {"EI": None, "evaluations": 0,
+                                                              **none},
+                              "homogenized": {"EI": ei_h, **none}})
+                baselines.append(entry)
+                uniform_sols.append(None)
+                for name in names:
+                    val_rows[name].append({**load_keys, "converged": False,
+                                           "failed": f"the validation failed: {why}",
+                                           "error": f"not predicted: {why}",
+                                           "centerline_rms_error": None,
+                                           "centerline_max_error": None, "tip_error": None})
                     predictions[name].append(None)
-                    val_rows[name].append(row)
+                continue
+            for name in names:
+                row: dict[str, Any] = dict(load_keys)
+                sol, err = _stable_prediction(laws[name], ld, s)
+                if sol is None:
+                    row.update({"converged": False, "failed": err, "error": err,
+                                "centerline_rms_error": None, "centerline_max_error": None,
+                                "tip_error": None})
+                    own_failures[name].append(f"validation load {i + 1} failed: {err}")
                     log.error("%s, validation load %d: the rod prediction failed: %s", name,
-                              i + 1, exc)
-                    continue
-                e = _centerline_errors(c, sol.positions, length)
-                row.update({"converged": True, "centerline_rms_error": _rms(e),
-                            "centerline_max_error": float(e.max()),
-                            "tip_error": float(e[-1]), "model": sol.model,
-                            "method": sol.method})
-                row.update(_extrapolation(sol, fitted[name], planar_axis))
+                              i + 1, err)
+                else:
+                    e = _centerline_errors(c, sol.positions, length)
+                    row.update({"converged": True, "failed": None,
+                                "centerline_rms_error": _rms(e),
+                                "centerline_max_error": float(e.max()),
+                                "tip_error": float(e[-1]), "model": sol.model,
+                                "method": sol.method, "stable": sol.stable})
+                    row.update(_extrapolation(sol, fitted[name], planar_axis))
                 predictions[name].append(sol)
                 val_rows[name].append(row)
-            ei_h = reference["EI_interior"]
-            entry: dict[str, Any] = {"force": list(ld.force), "moment": list(ld.moment),
-                                     "follower": ld.follower, "lattice": _lattice_summary(veq)}
             try:
                 base, usol = _best_uniform(ld, s, c, length, ei_h, gj_ratio)
-                hsol = _predict(_uniform_rod(length, ei_h, gj_ratio * ei_h), ld, s)
+                hsol, herr = _stable_prediction(_uniform_rod(length, ei_h, gj_ratio * ei_h),
+                                                ld, s)
+                if hsol is None:
+                    raise RuntimeError(f"the homogenized law (EI_interior): {herr}")
             except (RuntimeError, ValueError) as exc:  # recorded, like a failed prediction
-                converged = False
+                failures.append(f"validation load {i + 1}: the uniform-law baseline failed: "
+                                f"{exc}")
                 log.error("validation load %d: the uniform-law baseline failed: %s", i + 1, exc)
                 usol = None
                 none = {"centerline_rms_error": None, "centerline_max_error": None,
@@ -684,7 +956,7 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
                                               "centerline_max_error": float(eh.max())}})
             baselines.append(entry)
             uniform_sols.append(usol)
-        for name in scene.estimators:
+        for name in names:
             for row, base in zip(val_rows[name], baselines, strict=True):
                 best = base["best_uniform"]["centerline_rms_error"]
                 rms = row["centerline_rms_error"]
@@ -694,27 +966,37 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
     if oe_fit is not None:  # the output-error law against the validation lattices
         rows: list[dict[str, Any]] = []
         with timer("validate"):
-            for ld, veq, base in zip(scene.validation, val_eqs, baselines, strict=True):
+            for i, (ld, veq, base) in enumerate(zip(scene.validation, val_eqs, baselines,
+                                                    strict=True)):
                 s, c = veq.centerline()
                 row = {"force": list(ld.force), "moment": list(ld.moment)}
-                try:
-                    sol = _predict(Rod(length=length, bending=(oe_fit.law, oe_fit.law)), ld, s)
-                except (RuntimeError, ValueError) as exc:
-                    converged = False
-                    row.update({"converged": False, "error": str(exc),
+                if base["failed"] is not None:
+                    row.update({"converged": False, "failed": "the validation failed: "
+                                + base["failed"], "error": f"not predicted: {base['failed']}",
+                                "centerline_rms_error": None, "centerline_max_error": None})
+                    rows.append(row)
+                    continue
+                sol, err = _stable_prediction(Rod(length=length,
+                                                  bending=(oe_fit.law, oe_fit.law)), ld, s)
+                if sol is None:
+                    failures.append(f"validation load {i + 1}: the output-error law's "
+                                    f"prediction failed: {err}")
+                    row.update({"converged": False, "failed": err, "error": err,
                                 "centerline_rms_error": None, "centerline_max_error": None})
                     log.error("output-error law, validation: the rod prediction failed: %s",
-                              exc)
+                              err)
                 else:
                     e = _centerline_errors(c, sol.positions, length)
                     best = base["best_uniform"]["centerline_rms_error"]
-                    row.update({"converged": True, "centerline_rms_error": _rms(e),
+                    row.update({"converged": True, "failed": None,
+                                "centerline_rms_error": _rms(e),
                                 "centerline_max_error": float(e.max()),
                                 "ratio_to_best_uniform": _rms(e) / best if best else None})
                 rows.append(row)
         oe_entry["validation"] = rows
         if not oe_fit.success:
-            converged = False
+            failures.append(f"the output-error estimation ({oe_entry['family']}) did not "
+                            f"converge: {oe_entry['message']}")
 
     # 6. ground truth
     say("[5/6] ground truth: inverse samples against the lattice's sections")
@@ -722,12 +1004,12 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
         truth = _ground_truth(cal_eqs, inverses, fit_axes, scene.lattice.cells)
         section_law = {name: _section_law_error(fitted[name][primary], cal_eqs, primary,
                                                 scene.lattice.cells)
-                       for name in scene.estimators}
+                       for name in names}
 
     models = sorted({row["model"] for rows in val_rows.values() for row in rows
                      if row.get("model")} | {b["model"] for b in baselines if b["model"]})
     est_metrics: dict[str, Any] = {}
-    for name in scene.estimators:
+    for name in names:
         info = infos[name][primary]
         entry = {k: info[k] for k in ("stiffness_at_zero", "law_rms_residual", "complexity",
                                       "chosen")}
@@ -743,9 +1025,26 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
             other = "bend1" if fit_axes[0] == "bend2" else "bend2"
             entry["axes_note"] = (f"only {fit_axes[0]} was calibrated: the {other} law is the "
                                   "same law (square section)")
+        entry["law_check"] = checks[name]["law_check"]
         entry["validation"] = val_rows[name]
         est_metrics[name] = entry
-    selected = _select(est_metrics)
+    exclusions = {name: [f"the fit failed: {why}"] for name, why in fit_failures.items()}
+    for name in names:
+        exclusions[name] = checks[name]["excluded"] + [
+            f"its prediction of {_short_error(why)} (the validation rows hold the whole "
+            "message)" if len(why) > 200 else f"its prediction of {why}"
+            for why in own_failures[name]]
+    selected = _select(est_metrics, exclusions, list(scene.estimators))
+    if selected["estimator"] is None:
+        failures.append("every estimator was excluded from the selection (see "
+                        "selected.candidates): no law is selected")
+        log.error("no estimator selected: every candidate was excluded")
+    else:
+        for cand in selected["candidates"]:
+            if cand["excluded"]:
+                log.warning("%s is excluded from the selection: %s", cand["estimator"],
+                            cand["excluded"])
+    converged = not failures
     metrics: dict[str, Any] = {
         "rodlaw_version": _versions()["rodlaw-study"],
         "versions": _versions(),
@@ -769,8 +1068,10 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
                      "note": torsion_note} if plane is None else None),
         "tolerances": {"lattice_rtol": 1e-10, "rod_rtol": ROD_RTOL, "rod_atol": ROD_ATOL,
                        "uniform_xtol": UNIFORM_XTOL, "inverse_method": INVERSE_METHOD,
-                       "noise_seed": scene.measurement.seed},
+                       "noise_seed": scene.measurement.seed,
+                       "max_centerline_stretch": MAX_CENTERLINE_STRETCH},
         "converged": converged,
+        "failures": failures,
         "timings": {},
     }
     return {"scene": scene, "metrics": metrics, "lattice": lattice, "calibration": cal_eqs,
@@ -780,14 +1081,54 @@ def _compute(scene: Scene, timer: _Timer, say: Progress,
             "law_chart_submitted": bool(partial.get("law_chart_submitted"))}
 
 
-def _select(est_metrics: dict[str, Any]) -> dict[str, Any]:
-    """The estimator whose chosen basis has the smallest grouped-CV error (calibration only)."""
-    scores = {n: e["cv_error"] for n, e in est_metrics.items()
-              if e["cv_error"] is not None and math.isfinite(e["cv_error"])}
-    by = "smallest cross-validation error of its chosen basis (calibration data only)"
-    if not scores:
-        scores = {n: e["law_rms_residual"] for n, e in est_metrics.items()}
+def _select(est_metrics: dict[str, Any], exclusions: dict[str, list[str]],
+            order: list[str]) -> dict[str, Any]:
+    """The estimator whose chosen basis has the smallest grouped-CV error (calibration only),
+    among those not excluded.
+
+    Parameters
+    ----------
+    est_metrics : dict
+        The ``estimators`` entry of the metrics (fitted estimators only).
+    exclusions : dict of str to list of str
+        Per estimator (fitted or not), why it may not be selected (empty: it may).
+    order : list of str
+        The scene's estimators, in order (the candidates' order).
+
+    Returns
+    -------
+    dict
+        ``{"estimator", "chosen", "by", "score", "candidates": [{"estimator", "chosen",
+        "score", "excluded"}]}``; ``estimator`` is None (and ``chosen`` ``"none"``) when every
+        candidate is excluded.
+    """
+    eligible = [n for n in order if n in est_metrics and not exclusions.get(n)]
+    use_cv = any(_finite_or_none(est_metrics[n]["cv_error"]) is not None for n in eligible)
+    if use_cv:
+        by = "smallest cross-validation error of its chosen basis (calibration data only)"
+        key = "cv_error"
+    else:
         by = "smallest law RMS residual on the calibration samples (no CV error available)"
-    name = min(scores, key=lambda n: scores[n])
-    return {"estimator": name, "chosen": est_metrics[name]["chosen"], "by": by,
-            "score": scores[name]}
+        key = "law_rms_residual"
+    candidates = []
+    for n in order:
+        e = est_metrics.get(n)
+        score = _finite_or_none(e[key]) if e is not None else None
+        why = list(exclusions.get(n, []))
+        if e is not None and not why and score is None:
+            why.append(f"no {'cross-validation error' if use_cv else 'law RMS residual'} "
+                       "(the selection rule needs one)")
+        candidates.append({"estimator": n, "chosen": e["chosen"] if e is not None else None,
+                           "score": score, "excluded": "; ".join(why) or None})
+    ok = [c for c in candidates if c["excluded"] is None]
+    if not ok:
+        return {"estimator": None, "chosen": "none", "by": by, "score": None,
+                "candidates": candidates,
+                "note": "every candidate was excluded (see candidates[].excluded)"}
+    best = min(ok, key=lambda c: c["score"])
+    return {"estimator": best["estimator"], "chosen": best["chosen"], "by": by,
+            "score": best["score"], "candidates": candidates}
+
+
+def _finite_or_none(value: Any) -> float | None:
+    return float(value) if value is not None and math.isfinite(value) else None

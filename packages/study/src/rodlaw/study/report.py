@@ -172,9 +172,8 @@ def _write_all(state: dict[str, Any], tmp: Path, *, render: bool, timer: Any,
                t_start: float, charts: ChartWorker) -> dict[str, Any]:
     from rodlaw.viz import write_vtk
 
-    scene = state["scene"]
     metrics = state["metrics"]
-    names = list(scene.estimators)
+    names = list(state["predictions"])  # the fitted estimators (a failed fit has none)
     with timer("vtk"):
         for i, eq in enumerate(state["calibration"]):
             write_vtk(eq, tmp / f"lattice-calibration-{i + 1}.vtu")
@@ -214,7 +213,7 @@ def law_job(state: dict[str, Any], tmp: Path) -> tuple[str, dict[str, Any]]:
     samples = {f"calibration {i + 1}": (np.asarray(inv.axes[primary].kappa, dtype=float),
                                          np.asarray(inv.axes[primary].moment, dtype=float))
                for i, inv in enumerate(state["inverses"]) if primary in inv.axes}
-    ests = {name: state["estimators"][name][primary] for name in scene.estimators}
+    ests = {name: by_axis[primary] for name, by_axis in state["estimators"].items()}
     ks = np.concatenate([k for k, _ in samples.values()])
     doms = np.array([np.ravel(e.domain_)[:2] for e in ests.values()], dtype=float)
     lo, hi = min(ks.min(), doms[:, 0].min()), max(ks.max(), doms[:, 1].max())
@@ -232,8 +231,8 @@ def centerline_jobs(state: dict[str, Any], tmp: Path) -> list[tuple[str, dict[st
     jobs: list[tuple[str, dict[str, Any]]] = []
     for i, veq in enumerate(state["validation"]):
         rods = {name: (np.asarray(sol.s), np.asarray(sol.positions))
-                for name in scene.estimators
-                if (sol := state["predictions"][name][i]) is not None}
+                for name, sols in state["predictions"].items()
+                if (sol := sols[i]) is not None}
         base = state["metrics"]["validation"][i]["best_uniform"]
         usol = state["uniform"][i]
         if usol is not None:
@@ -255,12 +254,12 @@ def _renders(state: dict[str, Any], tmp: Path) -> None:
 
     scene = state["scene"]
     view = "side" if scene.planar else "iso"
-    selected = state["metrics"]["selected"]["estimator"]
+    selected = state["metrics"]["selected"]["estimator"]  # None: every candidate excluded
     for i, eq in enumerate(state["calibration"]):
         render_png(eq, tmp / f"lattice-calibration-{i + 1}.png", view=view,
                    title=f"calibration load {i + 1}")
     for i, eq in enumerate(state["validation"]):
-        sol = state["predictions"][selected][i]
+        sol = state["predictions"][selected][i] if selected is not None else None
         render_png(eq, tmp / f"lattice-validation-{i + 1}.png", view=view, rod=sol,
                    title=f"validation load {i + 1}" + (f" with the {selected} prediction"
                                                        if sol is not None else ""))
@@ -297,6 +296,43 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     out += ["| " + " | ".join(r) + " |" for r in rows]
     return out
+
+
+def _cell(text: Any) -> str:
+    """Text for a markdown table cell (no line breaks or pipes)."""
+    return " ".join(str(text).split()).replace("|", "/")
+
+
+def _selection_summary(sel: dict[str, Any]) -> list[str]:
+    """The summary's selection bullet."""
+    excluded = [c["estimator"] for c in sel.get("candidates", []) if c.get("excluded")]
+    if sel["estimator"] is None:
+        return ["- **No estimator selected: every candidate was excluded** (see Selection "
+                "below), so the study failed."]
+    text = (f"- **Selected estimator: {sel['estimator']}** ({_short(sel['chosen'])}), by "
+            f"{sel['by']}.")
+    if excluded:
+        text += (f" Excluded from the selection: {', '.join(excluded)} (see Selection "
+                 "below).")
+    return [text]
+
+
+def _selection_table(sel: dict[str, Any]) -> list[str]:
+    """The candidate table of the selection, with the rule and the reasons for exclusion."""
+    lines = [f"Rule: {sel['by']}, among the estimators that are not excluded. Excluded: a fit "
+             "or a validation prediction that failed, a stiffness at zero curvature <= 0, or a "
+             "law that is not monotone inside its fitted range unless the calibration samples "
+             "show that maximum (a kink).", ""]
+    rows = []
+    for c in sel.get("candidates", []):
+        mark = " (selected)" if c["estimator"] == sel["estimator"] else ""
+        rows.append([c["estimator"] + mark, _short(c["chosen"]) if c.get("chosen") else "n/a",
+                     _g(c.get("score"), 4), _cell(c["excluded"]) if c.get("excluded")
+                     else "no"])
+    lines += _table(["candidate", "basis chosen", "score", "excluded (why)"], rows)
+    if sel["estimator"] is None:
+        lines += ["", "**Every candidate was excluded: no law is selected.**"]
+    return [*lines, ""]
 
 
 def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
@@ -337,8 +373,7 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
         f"({', '.join(metrics['models'])}) with each law then predicted the lattice under "
         f"{len(sc['validation'])} validation load(s).",
         "",
-        f"- **Selected estimator: {sel['estimator']}** ({_short(sel['chosen'])}), by "
-        f"{sel['by']}.",
+        *_selection_summary(sel),
         f"- Stiffness at zero curvature: every estimator within {100 * worst_k:.3f}% of the "
         f"lattice's homogenized EI_interior = {ei:.6g} (target 0.5%: "
         f"{'met' if worst_k <= STIFFNESS_TARGET else 'missed'}).",
@@ -349,8 +384,15 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
             f"estimators and loads (target 0.2% of L: "
             f"{'met' if worst_val <= VALIDATION_TARGET else 'missed'}); the best uniform "
             f"(linear) law does {', '.join(f'{100 * b:.4f}%' for b in best_uni)} of L.")
+    failures = metrics.get("failures") or []
     if not metrics["converged"]:
-        lines.append("- **Some rod predictions failed**: see the validation tables.")
+        lines.append("- **The study failed**" + (":" if failures else ": see the validation "
+                                                 "tables."))
+        lines += [f"  - {why}" for why in failures]
+    elif any(r.get("centerline_rms_error") is None for e in ests.values()
+             for r in e["validation"]):
+        lines.append("- Some rod predictions of estimators that were not selected failed "
+                     "(see the validation tables); they are excluded from the selection.")
     lines += ["", "## Scene", ""]
     stiff = lat["stiffness"]
     stiff_text = (", ".join(f"{k} {v:g}" for k, v in stiff.items()) if isinstance(stiff, dict)
@@ -400,11 +442,26 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
     lines += ["", "The section-law error compares each law with the lattice's own section "
               "moments at its section-frame curvatures (interior cuts): the ground truth of "
               "the law.", ""]
+    lines += ["## Selection", "", *_selection_table(sel)]
 
     lines += ["## Validation", ""]
     for i, base in enumerate(metrics["validation"]):
         bu, hom = base["best_uniform"], base["homogenized"]
         lines += [f"### Validation load {i + 1}: {_load_text(base)}", ""]
+        if base.get("failed"):
+            lat_sum = base["lattice"]
+            lines += [f"**This validation failed**: {base['failed']}. No centerline error is "
+                      "reported: this lattice is not a reference the rod model can be compared "
+                      "with.", "",
+                      f"Lattice: converged {lat_sum['converged']}, stable "
+                      f"{'not assessed' if lat_sum['stable'] is None else lat_sum['stable']}, "
+                      f"centerline stretch {_pct(lat_sum.get('centerline_stretch'))} of L; tip "
+                      f"displacement ({', '.join(f'{v:.6g}' for v in lat_sum['tip_displacement'])}"
+                      ").", ""]
+            if rendered:
+                lines += [f"![lattice, validation load {i + 1}]"
+                          f"(lattice-validation-{i + 1}.png)", ""]
+            continue
         if any(e["validation"][i].get("converged", True) for e in ests.values()) or \
                 bu["centerline_rms_error"] is not None:
             lines += [f"![centerline {i + 1}](centerline-{i + 1}.png)", ""]
@@ -415,7 +472,8 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
         for name, e in ests.items():
             r = e["validation"][i]
             if not r.get("converged", True):
-                rows.append([name, "failed", "", "", "", "", r.get("error", "")])
+                rows.append([name, "failed", "", "", "", "",
+                             _cell(r.get("failed") or r.get("error", ""))])
                 continue
             ext = r.get("extrapolated")
             rng = r.get("kappa_range", {})
@@ -437,10 +495,11 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
                              f"{100 * r['centerline_max_error']:.4f}%", "",
                              _g(r.get("ratio_to_best_uniform"), 3), base["model"], ""])
             else:
-                rows.append([label, "failed", "", "", "", "", r.get("error", "")])
+                rows.append([label, "failed", "", "", "", "",
+                             _cell(r.get("failed") or r.get("error", ""))])
         if bu["centerline_rms_error"] is None:
             rows.append(["uniform laws (best and homogenized)", "failed", "", "", "", "",
-                         bu.get("error", "")])
+                         _cell(bu.get("error", ""))])
         else:
             rows.append([f"uniform EI = {bu['EI']:.6g} (best, fitted to this lattice)",
                          f"{100 * bu['centerline_rms_error']:.4f}%",
@@ -464,6 +523,7 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
         lat_sum = base["lattice"]
         lines += ["", f"Lattice: converged {lat_sum['converged']}, stable "
                   f"{'not assessed' if lat_sum['stable'] is None else lat_sum['stable']}, "
+                  f"centerline stretch {_pct(lat_sum.get('centerline_stretch'))} of L, "
                   f"{lat_sum['iterations']} Newton iterations in {lat_sum['load_steps']} load "
                   f"step(s); tip displacement "
                   f"({', '.join(f'{v:.6g}' for v in lat_sum['tip_displacement'])}).", ""]

@@ -15,8 +15,8 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     # profile = [...]           # optional: one factor > 0 per cell (a non-homogeneous rod)
 
     [[calibration]]             # one table per load, at least one
-    force = [0.0, 0.004, 0.0]   # required: tip force (Fx, Fy, Fz)
-    moment = [0.0, 0.0, 0.0]    # default 0: tip moment about the tip-face centroid
+    force = [0.0, 0.004, 0.0]   # required: tip force (Fx, Fy, Fz), |force| <= 1e100
+    moment = [0.0, 0.0, 0.0]    # default 0: tip moment about the tip-face centroid (<= 1e100)
     follower = false            # default false (dead load)
 
     [[validation]]              # at least one, same keys
@@ -47,6 +47,11 @@ the tip included, so ``n - 1`` must divide ``cells`` and ``n >= 5`` (with ``clam
 least 5 measured stations must remain at ``s >= clamp_cells * spacing``). Only the inverse sees
 the fewer stations; the validation still compares the centerlines at every lattice station.
 
+The lattice's sizes (spacing, cells x spacing, stiffness x profile, and stiffness x spacing)
+must lie in [1e-100, 1e100] and the loads' magnitudes be at most 1e100 (:data:`MAX_MAGNITUDE`,
+rodlaw.lattice's own limits: beyond, its norms and products overflow); these are checked when
+the scene is loaded, naming the key (e.g. ``validation[2].force``).
+
 ``name`` defaults to the file's stem. Unknown keys anywhere are errors (:class:`SceneError`) that
 list the valid ones; a wrong type or range names the key and the valid range; an unknown
 estimator lists the registered ones. Loads that are not planar in one principal plane need
@@ -73,6 +78,8 @@ if TYPE_CHECKING:
 __all__ = [
     "BUILTIN_SCENES",
     "DEFAULT_ESTIMATORS",
+    "MAX_MAGNITUDE",
+    "MIN_MAGNITUDE",
     "MIN_STATIONS",
     "LatticeSpec",
     "LoadSpec",
@@ -92,6 +99,11 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _MIN_CELLS = 5  # the interior stiffness reference needs 2 boundary cuts at each end + 1
 #: Fewest measured stations of ``[measurement] stations`` (and fewest left for the fits).
 MIN_STATIONS = 5
+#: Largest magnitude of a tip force or moment, and the range of the lattice's sizes (spacing,
+#: length, spring stiffness, stiffness x spacing): rodlaw.lattice's own limits, beyond which its
+#: norms and products overflow (or underflow). Checked when the scene is loaded, before any work.
+MAX_MAGNITUDE = 1e100
+MIN_MAGNITUDE = 1e-100
 
 
 class SceneError(ValueError):
@@ -157,6 +169,26 @@ def _vector3(value: Any, where: str) -> tuple[float, float, float]:
                          f"got {value!r}")
     x, y, z = (_number(v, f"{where} (each of three finite numbers [x, y, z])") for v in value)
     return (x, y, z)
+
+
+def _load_vector(value: Any, where: str) -> tuple[float, float, float]:
+    """A tip force or moment: three finite numbers whose norm is at most MAX_MAGNITUDE."""
+    v = _vector3(value, where)
+    size = math.hypot(*v)  # scaled: finite for components up to ~1e308
+    if not size <= MAX_MAGNITUDE:
+        raise SceneError(f"{where} must have magnitude at most {MAX_MAGNITUDE:g} (larger loads "
+                         f"overflow the lattice solve's norms and products), got |{where}| = "
+                         f"{size:.3g}; use a smaller load")
+    return v
+
+
+def _magnitude(value: float, where: str, what: str = "") -> float:
+    """``value`` (> 0) within [MIN_MAGNITUDE, MAX_MAGNITUDE], or SceneError naming ``where``."""
+    if not MIN_MAGNITUDE <= value <= MAX_MAGNITUDE:
+        raise SceneError(f"{where}{what} must lie in [{MIN_MAGNITUDE:g}, {MAX_MAGNITUDE:g}] "
+                         f"(beyond, the lattice solve's products and sums of squares overflow "
+                         f"or underflow), got {value:.3g}")
+    return value
 
 
 def station_counts(cells: int) -> list[int]:
@@ -258,8 +290,8 @@ class LoadSpec:
     follower: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "force", _vector3(self.force, "force"))
-        object.__setattr__(self, "moment", _vector3(self.moment, "moment"))
+        object.__setattr__(self, "force", _load_vector(self.force, "force"))
+        object.__setattr__(self, "moment", _load_vector(self.moment, "moment"))
         object.__setattr__(self, "follower", _boolean(self.follower, "follower"))
         if not any(self.force) and not any(self.moment):
             raise SceneError("a load must have a nonzero force or moment (an unloaded "
@@ -560,6 +592,16 @@ def _lattice_values(table: Mapping[str, Any]) -> dict[str, Any]:
                              f"cell), got {prof!r}")
         profile = tuple(_number(v, "[lattice] profile (each factor)", minimum=0.0, strict=True)
                         for v in prof)
+    _magnitude(spacing, "[lattice] spacing")
+    _magnitude(cells * spacing, "[lattice] cells x spacing", " (the length L)")
+    ks = list(stiffness.values()) if isinstance(stiffness, Mapping) else [stiffness]
+    factors = [min(profile), max(profile)] if profile is not None else [1.0]
+    key = ("[lattice] stiffness" + (" (each family)" if isinstance(stiffness, Mapping) else "")
+           + (" x profile" if profile is not None else ""))
+    for k in (min(ks) * factors[0], max(ks) * factors[-1]):
+        _magnitude(k, key)
+        for rest in (spacing, math.sqrt(2.0) * spacing):  # edges and face diagonals
+            _magnitude(k * rest, key + " x spacing", " (the tension at 100% strain)")
     return {"cells": cells, "section": section, "spacing": spacing,
             "stiffness": stiffness, "profile": profile}
 
@@ -579,7 +621,9 @@ def _parse_loads(value: Any, kind: str) -> tuple[LoadSpec, ...]:
         if "force" not in table:
             raise SceneError(f"[{where}] needs force = [x, y, z] (the tip force)")
         try:
-            out.append(LoadSpec(force=table["force"], moment=table.get("moment", (0.0, 0.0, 0.0)),
+            force = _load_vector(table["force"], f"{kind}[{i + 1}].force")
+            moment = _load_vector(table.get("moment", (0.0, 0.0, 0.0)), f"{kind}[{i + 1}].moment")
+            out.append(LoadSpec(force=force, moment=moment,
                                 follower=table.get("follower", False)))
         except SceneError as exc:
             raise SceneError(f"[{where}] {exc}") from None

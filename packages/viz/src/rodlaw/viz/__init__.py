@@ -1,5 +1,7 @@
 """rodlaw.viz: VTK export (meshio), off-screen renders (pyvista) and charts (matplotlib).
 
+``read_vtk`` reads a VTK file quietly (a corrupt one is one clear ``ValueError``).
+
 Nothing heavy is imported with the package: each function loads its module (and pyvista or
 matplotlib) on first use, so commands that draw nothing do not pay for them.
 """
@@ -15,6 +17,7 @@ _LAZY = {
     "lattice_grid": "export",
     "rod_polyline": "export",
     "render_png": "render",
+    "read_vtk": "render",
     "render_gif": "render",
     "law_chart": "charts",
     "centerline_chart": "charts",

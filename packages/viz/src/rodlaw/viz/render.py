@@ -1,10 +1,11 @@
 """Off-screen renders of lattice results (pyvista): PNG stills and load-path GIFs.
 
 A render shows the deformed lattice as one line per spring, coloured by a spring or node
-field (strain by default) with a scalar bar, the undeformed lattice as a faint ghost, rod
-centerlines overlaid (the prediction) and the tip loads as arrows. Camera presets: ``"side"``
-looks at the bending plane (along -z at the x-y plane for a tip force along +y; along +y at
-the x-z plane for a force along z) and ``"iso"`` looks down a diagonal of the same frame.
+field (strain by default, one colour for data without it) with a scalar bar, the undeformed
+lattice as a faint ghost, rod centerlines overlaid (the prediction) and the tip loads as
+arrows. Camera presets: ``"side"`` looks at the bending plane (along -z at the x-y plane for
+a tip force along +y; along +y at the x-z plane for a force along z) and ``"iso"`` looks
+down a diagonal of the same frame.
 
 Model no more than a scene needs: a lattice with more springs than ``max_springs`` is drawn by
 the springs that lie in its outer faces (``mode="surface"``), then by the outer-face edges
@@ -21,10 +22,13 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Sequence
+import warnings
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -34,7 +38,7 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from rodlaw.lattice import Equilibrium
 
-__all__ = ["FIELDS", "MODES", "VIEWS", "render_gif", "render_png"]
+__all__ = ["FIELDS", "MODES", "VIEWS", "read_vtk", "render_gif", "render_png"]
 
 log = logging.getLogger(__name__)
 
@@ -223,7 +227,11 @@ def _scene(result: Any) -> _Scene:
     if isinstance(result, Equilibrium):
         return _scene_from_equilibrium(result)
     if isinstance(result, str | os.PathLike):
-        return _scene(_read(Path(result)))
+        data = _read(Path(result))
+        where = f"file {os.fspath(result)!r}"
+        if isinstance(data, Equilibrium):
+            return replace(_scene_from_equilibrium(data), source=f"the Equilibrium in {where}")
+        return _scene_from_dataset(data, where)
     if type(result).__module__.split(".")[0] == "meshio":
         return _scene_from_dataset(_pyvista().from_meshio(result), "meshio mesh")
     if type(result).__module__.split(".")[0] == "pyvista":
@@ -239,13 +247,90 @@ def _read(path: Path) -> Any:
         raise FileNotFoundError(f"result file {str(path)!r} does not exist")
     suffix = path.suffix.lower()
     if suffix == ".npz":
-        return Equilibrium.load(path)
-    if suffix in (".vtu", ".vtk", ".vtp"):
         try:
-            return _pyvista().read(path)
-        except Exception as exc:  # VTK readers raise assorted types on corrupt files
-            raise ValueError(f"cannot read {str(path)!r} as VTK data ({exc})") from exc
+            return Equilibrium.load(path)
+        except OSError as exc:
+            raise ValueError(f"cannot read {str(path)!r} ({exc.strerror or exc})") from None
+    if suffix in (".vtu", ".vtk", ".vtp"):
+        return read_vtk(path)
     raise ValueError(f"result file must be .npz (a saved Equilibrium) or .vtu, got {str(path)!r}")
+
+
+@contextmanager
+def _quiet_vtk() -> Iterator[list[str]]:
+    """Silence VTK while reading (its logger, output window and pyvista's warnings).
+
+    Yields the list that receives the VTK error messages seen meanwhile (one line each,
+    filled when the block ends).
+    """
+    pv = _pyvista()
+    errors: list[str] = []
+    try:
+        from vtkmodules.vtkCommonCore import vtkLogger as logger
+    except ImportError:  # pragma: no cover - VTK without its logger
+        logger = None
+    cutoff = logger.GetCurrentVerbosityCutoff() if logger is not None else None
+    if logger is not None:
+        logger.SetStderrVerbosity(logger.VERBOSITY_OFF)
+    previous = logging.root.manager.disable
+    logging.disable(logging.CRITICAL)  # pyvista forwards VTK errors to the root logger
+    catcher = pv.VtkErrorCatcher(send_to_logging=False)
+    try:
+        with warnings.catch_warnings(), catcher:
+            warnings.simplefilter("ignore")
+            yield errors
+    finally:
+        logging.disable(previous)
+        if logger is not None and cutoff is not None:
+            logger.SetStderrVerbosity(cutoff)
+        for event in getattr(catcher, "error_events", []):
+            lines = str(event).strip().splitlines()
+            if lines:
+                errors.append(re.sub(r"^\w+ \(0x[0-9a-fA-F]+\): ", "", lines[-1]))
+
+
+def read_vtk(path: str | os.PathLike[str]) -> Any:
+    """Read a VTK file (``.vtu``, ``.vtk``, ``.vtp``) with pyvista, keeping VTK quiet.
+
+    VTK's own messages about a bad file (its logger, its output window, pyvista's warnings)
+    are silenced while reading; a file VTK cannot read becomes one clear error instead.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+
+    Returns
+    -------
+    pyvista.DataSet
+        What VTK read (possibly with no points, for a valid but empty file).
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    ValueError
+        Not a VTK file, or a corrupt or truncated one: the message starts with the path and
+        quotes VTK's first error.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{str(p)!r} does not exist")
+    with _quiet_vtk() as errors:
+        try:
+            data = _pyvista().read(p)
+        except Exception as exc:  # VTK readers raise assorted types on corrupt files
+            data, raised = None, " ".join(str(exc).split())
+        else:
+            raised = ""
+    if data is None or errors or raised:
+        why = raised or (errors[0] if errors else "no data")
+        if data is not None and getattr(data, "n_points", 0) > 0 and not raised:
+            log.warning("VTK reported errors while reading %s (%s); using what it read", p, why)
+            return data
+        raise ValueError(f"{p}: not a readable VTK file: corrupt, truncated or another format "
+                         f"(VTK: {why}); write it again, e.g. with rodlaw.viz.write_vtk")
+    return data
 
 
 # ---------------------------------------------------------------------- what to draw
@@ -316,10 +401,16 @@ def _check_max_springs(max_springs: int) -> int:
 def _check_color_by(scene: _Scene, color_by: str | None) -> str | None:
     if color_by is None:
         return None
+    if color_by == "auto":  # strain where the result has it, else one colour
+        return "strain" if "strain" in scene.cell_fields else None
     name = color_by if color_by in scene.cell_fields or color_by in scene.point_fields \
         else _ALIASES.get(color_by, color_by)
     if name not in scene.cell_fields and name not in scene.point_fields:
-        raise ValueError(f"color_by must be one of {scene.field_names()} (or None) for this "
+        names = scene.field_names()
+        if not names:
+            raise ValueError(f"color_by must be None (one colour): {scene.source} has no cell "
+                             f"or point data, got {color_by!r}")
+        raise ValueError(f"color_by must be one of {names} (or None for one colour) for "
                          f"{scene.source}, got {color_by!r}")
     return name
 
@@ -619,7 +710,7 @@ def render_png(
     *,
     view: str = "side",
     window_size: Sequence[int] = (800, 600),
-    color_by: str | None = "strain",
+    color_by: str | None = "auto",
     ghost: bool = True,
     rod: Any = None,
     arrows: bool = True,
@@ -649,6 +740,8 @@ def render_png(
         Spring field (``"strain"``, ``"tension"``, ``"family"``, ``"cell"``,
         ``"stiffness"``) or node field (``"displacement"``: its magnitude, length units) of
         an Equilibrium; any cell or point data name of a dataset. None: one colour.
+        ``"auto"`` (default): strain where the result has it, else one colour (a polyline
+        or a rod centerline without spring data).
         Strain and tension use a diverging map symmetric about 0.
     ghost : bool
         Draw the undeformed lattice as faint grey lines.
@@ -718,7 +811,7 @@ def render_gif(
     *,
     view: str = "side",
     window_size: Sequence[int] = (640, 480),
-    color_by: str | None = "strain",
+    color_by: str | None = "auto",
     ghost: bool = True,
     arrows: bool = True,
     max_springs: int = 200_000,

@@ -111,7 +111,7 @@ def bench_tasks(names: Sequence[str], quick: bool) -> list[Task]:
 def run_bench(names: Sequence[str] = ("all",), out: str | Path = "bench-out",
               quick: bool = False, *, scheduler: Any = None, workers: int = 1,
               baseline: str | Path | None = None, progress: Callable[[str], None] | None = None,
-              threads: int | None = 1) -> BenchResult:
+              threads: int | None = 1, connect_timeout: float = 10.0) -> BenchResult:
     """Run benches, write ``bench.csv``, one chart per family and ``summary.md`` into ``out``.
 
     Parameters
@@ -119,7 +119,8 @@ def run_bench(names: Sequence[str] = ("all",), out: str | Path = "bench-out",
     names : sequence of str
         Bench names (:data:`BENCHES`) or ``"all"``.
     out : path-like
-        Output folder (created; files in it are replaced atomically, one by one).
+        Output folder (created; files in it are replaced atomically, one by one). Checked
+        before any work: not a file, not below a file, writable.
     quick : bool
         The short sweeps (under a minute for all of them; what the test suite runs).
     scheduler : str or distributed.Client, optional
@@ -134,16 +135,26 @@ def run_bench(names: Sequence[str] = ("all",), out: str | Path = "bench-out",
     threads : int or None
         BLAS threads per task (default 1: reproducible timings on a shared machine; None:
         as the environment sets them).
+    connect_timeout : float
+        Seconds to wait for the ``scheduler`` (default 10).
+
+    Raises
+    ------
+    ValueError
+        An unknown bench name, an unusable ``out`` (message starting with ``out``), or a
+        scheduler that cannot be reached (starting with ``scheduler``), all before any work.
     """
     import time
 
+    from .._output import check_output
     from .report import compare, write_report
     from .sweep import run_sweep
 
     t0 = time.perf_counter()
+    check_output(out, name="out", folder=True, into=True)
     tasks = bench_tasks(names, quick)
     rows = run_sweep(tasks, scheduler=scheduler, workers=workers, progress=progress,
-                     threads=threads)
+                     threads=threads, connect_timeout=connect_timeout)
     comparison = None
     if baseline is not None:
         from .core import read_csv

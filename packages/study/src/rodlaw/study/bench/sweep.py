@@ -36,8 +36,8 @@ def _say(progress: Progress | None) -> Progress:
 
 
 def run_sweep(tasks: Sequence[Task], *, scheduler: Any = None, workers: int = 1,
-              progress: Progress | None = None, threads: int | None = 1
-              ) -> list[dict[str, Any]]:
+              progress: Progress | None = None, threads: int | None = 1,
+              connect_timeout: float = 10.0) -> list[dict[str, Any]]:
     """Run the tasks as Dask tasks and return their rows, in task order.
 
     Parameters
@@ -53,11 +53,16 @@ def run_sweep(tasks: Sequence[Task], *, scheduler: Any = None, workers: int = 1,
         Called with one line per finished task (``"[3/12] rod: shooting rtol sweep (1.2 s)"``).
     threads : int or None
         BLAS threads of each task (:func:`~.core.blas_threads`; default 1, None: unchanged).
+    connect_timeout : float
+        Seconds to wait for the scheduler at an address (default 10; dask's own default is
+        30).
 
     Raises
     ------
     ValueError
-        ``workers`` below 1, or a scheduler that is neither an address nor a client.
+        ``workers`` below 1, a scheduler that is neither an address nor a client, or an
+        address where no scheduler answers within ``connect_timeout`` (the message starts
+        with ``scheduler`` and says what to change).
     ImportError
         ``scheduler`` given but dask.distributed is not installed (it is a dependency of
         rodlaw-study, so this means a broken environment).
@@ -68,8 +73,11 @@ def run_sweep(tasks: Sequence[Task], *, scheduler: Any = None, workers: int = 1,
     tasks = list(tasks)
     if not tasks:
         return []
+    if not (isinstance(connect_timeout, int | float) and connect_timeout > 0):
+        raise ValueError(f"connect_timeout must be a number of seconds > 0, got "
+                         f"{connect_timeout!r}")
     if scheduler is not None:
-        return _distributed(tasks, scheduler, say, threads)
+        return _distributed(tasks, scheduler, say, threads, connect_timeout)
     return _local(tasks, workers, say, threads)
 
 
@@ -115,15 +123,28 @@ def _local(tasks: list[Task], workers: int, say: Progress, threads: int | None
     return [r for rows in results for r in rows]
 
 
-def _distributed(tasks: list[Task], scheduler: Any, say: Progress, threads: int | None
-                 ) -> list[dict[str, Any]]:
+def _connect(address: str, timeout: float) -> Any:
+    """A client of the scheduler at ``address``; ValueError if none answers in time."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise ValueError(f"scheduler {address!r}: cannot reach a dask.distributed scheduler "
+                         f"there within {timeout:g} s ({exc}); check the address (e.g. "
+                         "tcp://10.0.0.5:8786) and that the scheduler is running, or run "
+                         "without a scheduler (on this machine)") from None
+
+
+def _distributed(tasks: list[Task], scheduler: Any, say: Progress, threads: int | None,
+                 connect_timeout: float = 10.0) -> list[dict[str, Any]]:
     from distributed import Client, as_completed
 
     own = False
     if isinstance(scheduler, Client):
         client = scheduler
     elif isinstance(scheduler, str):
-        client = Client(scheduler)
+        client = _connect(scheduler, connect_timeout)
         own = True
     else:
         raise ValueError("scheduler must be the address of a dask.distributed scheduler "
