@@ -376,15 +376,13 @@ def test_a_poor_fit_warns_on_stderr_and_in_the_json(files: dict[str, Path],
                                                     capsys: pytest.CaptureFixture[str]) -> None:
     from rodlaw.study.estimate import POOR_FIT
 
-    pts = np.loadtxt(files["case1"], delimiter=",", skiprows=1)
     # a tip moment the shape never felt on top of the true shear: a sound sign, a poor fit
-    noisy = files["dir"] / "wrong-moment.csv"
-    np.savetxt(noisy, pts, delimiter=",", header="x,y,z", comments="")
-    code, text, err = run(["estimate", "--shape", str(noisy), "--force", "0,0.004,0",
-                           "--moment", "0,0,0.06", "--json"], capsys)
+    code, text, err = run(["estimate", "--shape", str(files["case1"]), "--force", "0,0.004,0",
+                           "--moment", "0,0,0.1", "--json"], capsys)
     obj = strict_json(text)
     assert code == 0 and obj["law_relative_residual"] > POOR_FIT
-    assert obj["warnings"] and "explains the samples poorly" in obj["warnings"][0]
+    assert any("explains the samples poorly" in w for w in obj["warnings"])
+    assert any("does not vanish where the curvature does" in w for w in obj["warnings"])
     assert "warning: " in err and "Traceback" not in err
 
 
@@ -392,9 +390,10 @@ def test_poor_fit_warning_in_the_api(files: dict[str, Path]) -> None:
     from rodlaw.study.estimate import PoorFitWarning, estimate_law
 
     pts = np.loadtxt(files["case1"], delimiter=",", skiprows=1)
-    with pytest.warns(PoorFitWarning, match="explains the samples poorly"):
-        res = estimate_law(pts, (0, 0.004, 0), (0, 0, 0.06))
-    assert res["warnings"]
+    with pytest.warns(PoorFitWarning) as record:
+        res = estimate_law(pts, (0, 0.004, 0), (0, 0, 0.1))
+    assert [str(w.message) for w in record] == res["warnings"]
+    assert any("explains the samples poorly" in w for w in res["warnings"])
 
 
 def test_the_cli_method_list_matches_the_inverse() -> None:

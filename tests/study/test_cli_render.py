@@ -71,7 +71,7 @@ def test_bad_options_exit_1_and_name_them(saved: Path, argv: list[str], needle: 
                                           capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.chdir(tmp_path)
     code, text = run("render", str(saved), *argv, "--json")
-    assert code == 1 and text == ""
+    assert code == 1 and json.loads(text)["parameter"] == needle  # the JSON error object
     assert needle in capsys.readouterr().err
     assert not (tmp_path / "x.png").exists()
 

@@ -42,6 +42,14 @@ def run_json(*argv: str) -> dict[str, Any]:
     return obj
 
 
+def error_object(text: str) -> dict[str, Any]:
+    """The one JSON error object that ``--json`` prints on exit 1."""
+    assert text.endswith("\n") and text.count("\n") == 1
+    obj = json.loads(text)
+    assert set(obj) == {"error", "parameter"}
+    return obj
+
+
 @pytest.fixture(scope="module")
 def sol() -> RodSolution:
     rod = Rod(length=L, bending=(LinearLaw(EI), LinearLaw(EI)), torsion=LinearLaw(1.0))
@@ -362,7 +370,7 @@ def test_bad_csv_exits_1_naming_the_file_and_the_problem(
     path.write_text(text)
     code, out = run("--shape", str(path), "--force", "0,0.004,0", "--json")
     err = capsys.readouterr().err
-    assert code == 1 and out == ""
+    assert code == 1 and error_object(out)["parameter"] == "--shape"
     assert str(path) in err and needle in err, err
 
 
@@ -435,7 +443,7 @@ def test_bad_options_exit_1_with_a_clear_message(
     shape = write_csv(tmp_path / "shape.csv", sol, header=True)
     code, out = run("--shape", str(shape), *argv, "--json")
     err = capsys.readouterr().err
-    assert code == 1 and out == "" and needle in err, err
+    assert code == 1 and needle in error_object(out)["error"] and needle in err, err
 
 
 def test_out_that_is_a_file_is_refused(tmp_path: Path, sol: RodSolution,

@@ -10,6 +10,7 @@ import pytest
 from rodlaw.study.bench.core import COLUMNS, read_csv, row, skipped, write_csv_atomic
 from rodlaw.study.bench.report import (
     ACCURACY_FLOOR,
+    FAMILY_FLOORS,
     best_points,
     budgets,
     compare,
@@ -65,7 +66,7 @@ def test_compare_checks_accuracy_and_reports_time() -> None:
 def test_compare_treats_round_off_as_equal() -> None:
     """Errors below the floor differ between CPUs and BLAS builds: never worse or better."""
     def one(error: float) -> list[dict]:
-        return [row("inverse", "tikhonov", "noise-free", knob="rule", value="lcurve",
+        return [row("toy", "tikhonov", "noise-free", knob="rule", value="lcurve",
                     seconds_median=1e-3, error=error, error_measure="kappa RMS / range")]
 
     # measured on two machines: 4.8e-9 on the one that wrote the baseline, 9.1e-9 on another
@@ -78,6 +79,24 @@ def test_compare_treats_round_off_as_equal() -> None:
     assert len(compare(one(1.4e-6), one(1e-6))["worse"]) == 0
     assert len(compare(one(1.6e-6), one(1e-6))["worse"]) == 1
     assert compare(one(1e-9), one(1e-9))["floor"] == ACCURACY_FLOOR
+
+
+def test_family_floor_covers_noise_free_regularization_rules() -> None:
+    """Measured between two OpenBLAS kernels on one CPU: noise-free REML 1.3e-9 -> 1.5e-8,
+    GCV 3.0e-7 -> 4.5e-7; both are round-off for the inverse family, not regressions."""
+    def one(family: str, error: float) -> list[dict]:
+        return [row(family, "tikhonov", "noise-free", knob="rule", value="reml",
+                    seconds_median=1e-3, error=error, error_measure="kappa RMS / range")]
+
+    for base, new in ((1.33e-9, 1.46e-8), (2.98e-7, 4.47e-7)):
+        assert compare(one("inverse", new), one("inverse", base))["worse"] == []
+    # the same change beyond the default floor counts in another family
+    assert len(compare(one("other", 4.5e-7), one("other", 2.0e-7))["worse"]) == 1
+    assert compare(one("inverse", 4.5e-7), one("inverse", 2.0e-7))["worse"] == []
+    assert len(compare(one("inverse", 1e-4), one("inverse", 1e-9))["worse"]) == 1
+    assert compare(one("inverse", 1.0), one("inverse", 1e-9),
+                   family_floors={})["worse"] != []
+    assert FAMILY_FLOORS["inverse"] > ACCURACY_FLOOR
 
 
 def test_csv_round_trip(tmp_path: Path) -> None:

@@ -12,10 +12,11 @@ estimators and viz packages are imported by the steps that use them.
 from __future__ import annotations
 
 from .cli import main
-from .pipeline import StudyConvergenceError, StudyResult, run_study
+from .pipeline import CalibrationShapeError, StudyConvergenceError, StudyResult, run_study
 from .scene import LatticeSpec, LoadSpec, MeasurementSpec, Scene, SceneError, load_scene
 
 __all__ = [
+    "CalibrationShapeError",
     "LatticeSpec",
     "LoadSpec",
     "MeasurementSpec",

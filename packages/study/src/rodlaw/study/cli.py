@@ -212,9 +212,12 @@ def _emit(obj: dict[str, Any], as_json: bool, out: _Sink, lines: list[str]) -> N
     out.obj, out.lines = obj, lines
 
 
-def _output_file(path: str, option: str, suffix: str) -> str:
-    """Check an output file before any work (BadInput naming ``option``)."""
-    if not path.lower().endswith(suffix):
+def _output_file(path: str, option: str, suffix: str, *, exact: bool = False) -> str:
+    """Check an output file before any work (BadInput naming ``option``).
+
+    ``exact``: the suffix must match in case too (as the writer requires).
+    """
+    if not (path if exact else path.lower()).endswith(suffix):
         raise BadInput(f"{option} must name a {suffix} file, got {path!r}", option)
     try:
         check_output(path, name=option, folder=False)
@@ -259,7 +262,7 @@ def _run_lattice(args: argparse.Namespace, out: _Sink) -> int:
     from rodlaw.lattice import Lattice, TipLoad, solve_static
 
     if args.save is not None:
-        _output_file(str(args.save), "--save", ".npz")
+        _output_file(str(args.save), "--save", ".npz", exact=True)
     lattice = Lattice.cantilever(cells=args.cells, section=args.section, spacing=args.spacing,
                                  stiffness=args.stiffness)
     load = TipLoad(force=args.force, moment=args.moment, follower=args.follower)
@@ -401,8 +404,6 @@ def _add_estimators(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_estimators(args: argparse.Namespace, out: _Sink) -> int:
-    import warnings
-
     from rodlaw.estimators.registry import (
         ENTRY_POINT_GROUP,
         PluginWarning,
@@ -754,16 +755,18 @@ def _run_study(args: argparse.Namespace, out: _Sink) -> int:
     scene = result.scene
     m = dict(result.metrics)
     m["converged"] = bool(result.converged)
+    failures = [str(f) for f in (m.get("failures") or [])]
     if not result.converged:
-        m.setdefault("error", "some validations or rod predictions failed (see "
-                              f"{result.out / 'report.md'})")
+        m.setdefault("error", "; ".join(failures) or "some validations or rod predictions "
+                     f"failed (see {result.out / 'report.md'})")
     try:
         lines = _study_lines(m, scene, result.out)
     except (KeyError, TypeError, ValueError, IndexError) as exc:  # a partial metrics object
         log.debug("study summary: %s", exc)
         lines = [f"scene        {scene.name}", f"report       {result.out / 'report.md'}"]
     if not result.converged:
-        lines.append("warning      some rod predictions failed (see the report)")
+        lines += [f"failed       {f}" for f in failures] or [
+            "failed       some rod predictions failed (see the report)"]
     _emit(m, args.json, out, lines)
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
 
@@ -922,8 +925,7 @@ _MEMORY_HINTS = {
 
 def _spelling(name: str, options: set[str]) -> str | None:
     """The command-line spelling of an API parameter name, if the command has one."""
-    if name in _API_NAMES and (_API_NAMES[name] in options or not
-                               _API_NAMES[name].startswith("--")):
+    if name in _API_NAMES and _API_NAMES[name] in options:
         return _API_NAMES[name]
     option = "--" + name.replace("_", "-")
     return option if option in options else None
@@ -963,7 +965,7 @@ def _parameter_of(message: str, args: argparse.Namespace | None,
                   options: set[str]) -> str | None:
     """The parameter a library message is about: the option it starts with, or the path."""
     m = re.match(r"(--[\w-]+|[A-Z]+\b)", message)
-    if m and (m.group(1) in options or m.group(1) in ("FILE", "SCENE", "BENCH")):
+    if m and m.group(1) in options:
         return m.group(1)
     m = re.match(r"(?:unknown |invalid )?([A-Za-z_]\w*)(?=[\s:,.'(])", message)
     if m:
@@ -974,8 +976,7 @@ def _parameter_of(message: str, args: argparse.Namespace | None,
         for attr, spelling in _PATH_ARGS.items():
             value = getattr(args, attr, None)
             if isinstance(value, str | os.PathLike) and str(value) and \
-                    message.startswith(str(value)) and (spelling in options or
-                                                        not spelling.startswith("--")):
+                    message.startswith(str(value)) and spelling in options:
                 return spelling
     return None
 
@@ -1148,12 +1149,28 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None) -> int:
         if notes:
             listed = [str(w) for w in obj.get("warnings") or []]
             obj["warnings"] = listed + [w for w in notes if w not in listed]
-        stdout.write(json_text(obj) + "\n")
-    elif error is None and sink.lines:
-        stdout.write("\n".join(sink.lines) + "\n")
-    with contextlib.suppress(OSError, ValueError, AttributeError):
+        written = _write(stdout, json_text(obj) + "\n")
+    else:
+        written = _write(stdout, "\n".join(sink.lines) + "\n") if error is None and \
+            sink.lines else True
+    return code if written or code else EXIT_NOT_CONVERGED
+
+
+def _write(stdout: TextIO, text: str) -> bool:
+    """Write the result; a reader that went away (``| head``) is not a traceback.
+
+    Returns False (after one line on stderr) if the result could not be written.
+    """
+    try:
+        stdout.write(text)
         stdout.flush()
-    return code
+    except BrokenPipeError:
+        with contextlib.suppress(OSError, ValueError):  # no "Exception ignored" at exit
+            os.dup2(os.open(os.devnull, os.O_WRONLY), stdout.fileno())
+    except (OSError, ValueError) as exc:
+        print(f"error: cannot write the result to stdout ({exc})", file=sys.stderr)
+        return False
+    return True
 
 
 def _dispatch(argv: list[str], as_json: bool, sink: _Sink, state: dict[str, Any],
@@ -1172,8 +1189,9 @@ def _dispatch(argv: list[str], as_json: bool, sink: _Sink, state: dict[str, Any]
     state["command"] = args.command
     if args.command is not None:
         commands = args._commands
-        state["options"] = {o for a in commands[args.command]._actions
-                            for o in a.option_strings if o.startswith("--")}
+        actions = commands[args.command]._actions
+        state["options"] = ({o for a in actions for o in a.option_strings if o.startswith("--")}
+                            | {str(a.metavar) for a in actions if not a.option_strings})
     if args.version:
         from importlib.metadata import version
 

@@ -104,9 +104,10 @@ Checks of the answer (decided: fail on a sign error, warn on a poor fit)
       not feel, 25% for 0.03);
     * **order**: when that residual exceeds 1% or another check warns, the rows are tried
       in the reverse order with the same estimator; if that leaves a residual below 1% and at
-      least 10 times smaller, a ``ValueError`` (the file lists the tip first: the first row
-      must be the clamp; measured: 40 to 960 times smaller for the reversed case-1 rows with
-      noise up to 0.1% of L);
+      least 10 times smaller, a ``ValueError``: the file lists the tip first (the first row
+      must be the clamp), or the loads are wrong (a wrong tip moment can make the reversed
+      rows fit; measured: 40 to 960 times smaller for the reversed case-1 rows with noise up
+      to 0.1% of L);
     * **law**: a stiffness at zero <= 0 (or not finite), or a law that is not increasing
       inside the fitted curvature range, is a :class:`PoorFitWarning`; ``estimator="auto"``
       skips such candidates while another one is fine (``candidates[name]["excluded"]``).
@@ -1073,10 +1074,12 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
         if rel_rev is not None and rel_rev <= _REVERSED_GOOD and \
                 rel_rev * _REVERSED_GAIN <= chosen["law_relative_residual"]:
             raise ValueError(
-                f"{label}: the rows look listed from the tip: the {name} law leaves an RMS "
-                f"residual of {100 * chosen['law_relative_residual']:.3g}% of the largest "
-                f"moment, and only {100 * rel_rev:.3g}% with the rows reversed; the first row "
-                "must be the clamp: reverse the rows")
+                f"{label}: the rows look listed from the tip, or the loads are not the ones "
+                f"that bent this shape: the {name} law leaves an RMS residual of "
+                f"{100 * chosen['law_relative_residual']:.3g}% of the largest moment, and only "
+                f"{100 * rel_rev:.3g}% with the rows reversed; the first row must be the clamp: "
+                "reverse the rows, or if the first row is the clamp, check the force and the "
+                "moment")
     for text in found:
         warnings.warn(text, PoorFitWarning, stacklevel=2)
     if s_arr is None:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import math
 import os
 import pickle
 import queue
@@ -40,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from ._output import json_ready, json_text
+
 __all__ = ["STIFFNESS_TARGET", "VALIDATION_TARGET", "ChartWorker", "Staging", "TabulatedFit",
            "centerline_jobs", "draw", "law_job", "render_report", "serve", "tabulate",
            "write_outputs"]
@@ -54,27 +55,6 @@ VALIDATION_TARGET = 2e-3
 
 def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]", "_", name)
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
-
-
-def _finite(obj: Any) -> Any:
-    """NaN and infinities become None (JSON has no NaN)."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
 
 
 def _umask() -> int:
@@ -197,9 +177,8 @@ def _write_all(state: dict[str, Any], tmp: Path, *, render: bool, timer: Any,
     metrics["timings"] = {k: float(v) for k, v in timings.items()}
     metrics["charts"] = dict(charts.info)
     metrics["rendered"] = bool(render)
-    clean = _finite(metrics)
-    (tmp / "metrics.json").write_text(json.dumps(clean, indent=1, default=_jsonable) + "\n",
-                                      encoding="utf-8")
+    clean = json_ready(metrics)
+    (tmp / "metrics.json").write_text(json_text(clean, indent=1) + "\n", encoding="utf-8")
     (tmp / "report.md").write_text(render_report(clean, rendered=render), encoding="utf-8")
     return clean
 

@@ -29,8 +29,8 @@ from typing import Any
 
 from .core import key, ok_rows, write_csv_atomic, write_text_atomic
 
-__all__ = ["ACCURACY_ATOL", "ACCURACY_FLOOR", "ACCURACY_RTOL", "best_points", "budgets", "compare",
-           "write_report"]
+__all__ = ["ACCURACY_ATOL", "ACCURACY_FLOOR", "ACCURACY_RTOL", "FAMILY_FLOORS", "best_points",
+           "budgets", "compare", "write_report"]
 
 log = logging.getLogger("rodlaw.study.bench")
 
@@ -38,6 +38,11 @@ log = logging.getLogger("rodlaw.study.bench")
 ACCURACY_RTOL, ACCURACY_ATOL = 0.5, 1e-13
 #: Relative errors below this are round-off and machine-dependent: compared as equal.
 ACCURACY_FLOOR = 1e-8
+#: Families whose floor is higher. A noise-free inverse's automatic regularization rules
+#: (REML, GCV, L-curve) pick their parameter on a criterion that is flat without noise, so
+#: the error they reach (1e-9 to 5e-7 of the curvature range) follows round-off: measured
+#: between OpenBLAS kernels on one CPU, by factors of up to 11.
+FAMILY_FLOORS = {"inverse": 1e-6}
 
 
 # ----------------------------------------------------------------------------- analysis
@@ -79,11 +84,13 @@ def best_points(rows: Sequence[Mapping[str, Any]], limits: Sequence[float]
 
 def compare(new: Sequence[Mapping[str, Any]], base: Sequence[Mapping[str, Any]], *,
             rtol: float = ACCURACY_RTOL, atol: float = ACCURACY_ATOL,
-            floor: float = ACCURACY_FLOOR) -> dict[str, Any]:
+            floor: float = ACCURACY_FLOOR,
+            family_floors: Mapping[str, float] | None = None) -> dict[str, Any]:
     """The change of ``new`` against ``base`` (rows matched by :func:`~.core.key`).
 
     Errors are compared above ``floor`` only: two errors both below it are equal, and an
     error below it is never worse or better than one that stays within ``rtol`` of the floor.
+    ``family_floors`` (default :data:`FAMILY_FLOORS`) raises the floor of some families.
 
     Returns
     -------
@@ -96,6 +103,7 @@ def compare(new: Sequence[Mapping[str, Any]], base: Sequence[Mapping[str, Any]],
     def index(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, ...], Mapping[str, Any]]:
         return {key(r): r for r in rows if r.get("status") == "ok"}
 
+    floors = dict(FAMILY_FLOORS if family_floors is None else family_floors)
     a, b = index(base), index(new)
     worse, better, ratios = [], [], {}
     for k in a.keys() & b.keys():
@@ -103,7 +111,8 @@ def compare(new: Sequence[Mapping[str, Any]], base: Sequence[Mapping[str, Any]],
         if isinstance(ea, float | int) and isinstance(eb, float | int) \
                 and math.isfinite(ea) and math.isfinite(eb):
             entry = {"key": " | ".join(x for x in k if x), "base": float(ea), "new": float(eb)}
-            fa, fb = max(float(ea), floor), max(float(eb), floor)
+            lo = max(floor, floors.get(str(k[0]), floor))
+            fa, fb = max(float(ea), lo), max(float(eb), lo)
             if fb > fa * (1 + rtol) + atol:
                 worse.append(entry)
             elif fa > fb * (1 + rtol) + atol:
@@ -119,7 +128,7 @@ def compare(new: Sequence[Mapping[str, Any]], base: Sequence[Mapping[str, Any]],
         "new": sorted(" | ".join(x for x in k if x) for k in b.keys() - a.keys()),
         "time_ratio_median": statistics.median(ratios.values()) if ratios else None,
         "time_ratios": ratios,
-        "rtol": rtol, "atol": atol, "floor": floor,
+        "rtol": rtol, "atol": atol, "floor": floor, "family_floors": floors,
     }
 
 
@@ -252,6 +261,7 @@ def _comparison_lines(c: Mapping[str, Any]) -> list[str]:
     lines = ["## Against the baseline", "",
              f"{c['matched']} rows matched. Accuracy (checked; worse means the error grew by "
              f"more than {c['rtol']:.0%} + {c['atol']:g}; errors below {c.get('floor', 0):g} "
+             f"({', '.join(f'{k} {v:g}' for k, v in (c.get('family_floors') or {}).items())}) "
              f"are round-off, machine-dependent, and compared as equal): "
              f"{len(c['worse'])} worse, {len(c['better'])} better."]
     if c.get("time_ratio_median") is not None:
