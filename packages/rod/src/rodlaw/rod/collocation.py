@@ -15,9 +15,9 @@ method with the exact Jacobian, a backtracking line search on the residual
 and, if needed, continuation in the load factor from the straight rod, solves
 them. N doubles until the Chebyshev coefficients of theta and of the tangent
 ``(cos theta, sin theta)`` have decayed below ``tol`` and the positions (the Chebyshev
-integral of the tangent) changed by at most ``tol * L`` at the last doubling; that change
-is the error estimate (a measured discretization error, not the tail of theta alone, which
-vanishes for a circle however many turns it winds).
+integral of the tangent) change by at most ``tol * L`` at the next doubling; that change
+is the returned solve's error estimate (a measured discretization error, not the tail of
+theta alone, which vanishes for a circle however many turns it winds).
 
 Stability (dead loads): the second variation ``int Q'(kappa) v'^2 + (F . t) v^2 ds``
 with ``v(0) = 0`` is positive definite, checked on the collocated operator
@@ -36,6 +36,7 @@ import scipy.linalg as sla
 from numpy.polynomial import chebyshev as C
 from scipy.fft import dct
 
+from ._checks import check_scales, vector3
 from .fastlaw import probing
 from .laws import Law
 from .planar import PlanarSolution, RodWarning
@@ -122,6 +123,10 @@ class _System:
 
     def newton(self, theta: np.ndarray, lam: float, tol: float, maxiter: int = 40
                ) -> tuple[np.ndarray, int, bool]:
+        """Damped Newton; converged when the update is at most ``tol`` (relative to
+        ``max |theta|`` beyond 1 rad: a rod winding many turns carries the round-off of its
+        large angles) and the residual is below ``1e-9`` of the load scale or has stopped
+        decreasing (its round-off floor, which grows with the nodes and the angles)."""
         r = self.residual(theta, lam)
         norm = float(np.linalg.norm(r))
         scale = 1.0 + abs(lam) * (abs(self.moment) + self.L * float(np.hypot(*self.force[:2])))
@@ -130,6 +135,7 @@ class _System:
                 step = np.linalg.solve(self.jacobian(theta, lam), -r)
             except np.linalg.LinAlgError:
                 return theta, it, False
+            small = tol * max(1.0, float(np.max(np.abs(theta))))
             t = 1.0
             while True:
                 trial = theta + t * step
@@ -138,10 +144,11 @@ class _System:
                 if np.isfinite(nt) and (nt < (1 - 1e-4 * t) * norm or nt <= 1e-14 * scale):
                     break
                 t *= 0.5
-                if t < 1e-6:
-                    return theta, it, False
+                if t < 1e-6:  # no decrease: converged if the update is within tolerance
+                    return theta, it, float(np.max(np.abs(step))) <= small
+            stalled = nt > 0.5 * norm
             theta, r, norm = trial, rt, nt
-            if float(np.max(np.abs(t * step))) <= tol and norm <= 1e-9 * scale:
+            if float(np.max(np.abs(t * step))) <= small and (norm <= 1e-9 * scale or stalled):
                 return theta, it, True
         return theta, maxiter, False
 
@@ -171,8 +178,8 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
             raise CollocationError(
                 f"collocation Newton did not converge (load factor reached {lam:.4g} of 1): "
                 "the load may exceed what the law can carry (a kink), or the solution winds "
-                "more than the resolution allows: raise the node budget max_nodes or reduce "
-                "the load")
+                "more than the resolution allows: raise the node budget max_nodes "
+                "(--max-nodes) or reduce the load")
         target = min(1.0, lam + step)
         predicted = current + (target - lam) * slope
         cand, its, conv = sys_.newton(predicted, target, tol)
@@ -226,10 +233,11 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
     The number of Chebyshev intervals doubles from ``nodes`` until the shape is resolved:
     the Chebyshev tails of theta and of the tangent ``(cos theta, sin theta)`` (the
     integrand of the positions, which a rod that winds many turns needs far more intervals
-    for than theta itself) are below ``tol``, and the positions moved by at most
-    ``tol * L`` at the last doubling. That last change is the error estimate: it measures
-    the discretization error of the coarser of the two solves, so it bounds the returned
-    (finer) solve's error whenever the series converges.
+    for than theta itself) are below ``tol``, and the positions move by at most
+    ``tol * L`` at the next doubling; that solve is returned, and the change is its error
+    estimate: the finer solve, far more accurate when the series converges, measures the
+    coarser one's discretization error. At the node budget the finest solve is returned
+    with the change from the one before (a bound on its error), or the solve raises.
 
     Parameters
     ----------
@@ -259,8 +267,8 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
     PlanarSolution
         With ``method="collocation"``, ``nodes``, ``iterations`` and, for dead
         loads, ``stable``; ``error_estimate`` (length units) is the largest position
-        change at the last doubling of the intervals, at least the tails times L and
-        ``tol * L``.
+        change from this solve to the one with twice (or, at the budget, half) the
+        intervals, at least the tails times L and ``tol * L``.
 
     Raises
     ------
@@ -281,37 +289,47 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
         raise ValueError(f"tol must be in (0, 1), got {tol!r}")
     n = int(nodes)
     k0 = float(np.asarray(law.stiffness(np.zeros(1)))[0])
+    check_scales(L, {"law": k0}, vector3((f[0], f[1], 0.0), "force"),
+                 vector3((0.0, 0.0, mz), "moment_z"))
     sys_ = _System(law, L, n, f, mz, follower)
     # linear (small deflection) guess: Q'(0) theta' = M + Fy (L - s)
     theta = ((mz * sys_.s + f[1] * (L * sys_.s - 0.5 * sys_.s**2)) / k0
              if k0 > 0 and np.isfinite(k0) else np.zeros(n + 1))
     iterations = 0
-    coarse: np.ndarray | None = None  # position series of the previous (coarser) solve
+    # each level: (system, theta, its coefficients, the position series, the tails)
+    prev: tuple[_System, np.ndarray, np.ndarray, np.ndarray, float] | None = None
     change = math.inf
     while True:
         with probing():  # Newton iterates may stray; the law is checked on the result below
             theta, its = _continuation(sys_, theta, tol, max_steps,
-                                       far=1.0 if coarse is None else math.inf)
+                                       far=1.0 if prev is None else math.inf)
         iterations += its
         a = _coefficients(theta)
         tangent, rc = _shape(theta, L)
-        tail = max(_tail(a), _tail(tangent))
-        if coarse is not None:
-            change = _position_change(sys_.x, rc, coarse)
-        if (tail <= tol and change <= tol * L) or 2 * n > max_nodes:
+        cur = (sys_, theta, a, rc, max(_tail(a), _tail(tangent)))
+        if prev is not None:
+            change = _position_change(sys_.x, rc, prev[3])
+            if prev[4] <= tol and change <= tol * L:
+                # the coarser level is resolved: its error is (about) the change, which the
+                # finer level, far more accurate for a converging series, has measured
+                sys_, theta, a, rc, tail = prev
+                break
+        if 2 * n > max_nodes:  # the budget: the finest level, checked against the coarser
+            sys_, theta, a, rc, tail = cur
+            if prev is None:  # no doubling within the budget: compare with half the intervals
+                half = _System(law, L, max(n // 2, 4), f, mz, follower)
+                with probing():
+                    th_half, its = _continuation(half, C.chebval(half.x, a), tol, max_steps)
+                iterations += its
+                change = _position_change(sys_.x, rc, _shape(th_half, L)[1])
             break
         log.debug("collocation: %d intervals, tail %.3g, position change %.3g (tol %.3g): "
-                  "doubling", n, tail, change, tol)
-        coarse = rc
+                  "doubling", n, cur[4], change, tol)
+        prev = cur
         n *= 2
         sys_ = _System(law, L, n, f, mz, follower)
         theta = C.chebval(sys_.x, a)
-    if coarse is None:  # no doubling within the budget: compare with half the intervals
-        half = _System(law, L, max(n // 2, 4), f, mz, follower)
-        with probing():
-            th_half, its = _continuation(half, C.chebval(half.x, a), tol, max_steps)
-        iterations += its
-        change = _position_change(sys_.x, rc, _shape(th_half, L)[1])
+    n = sys_.n
     if not (tail <= 100 * tol and change <= 100 * tol * L):
         turns = float(np.max(np.abs(theta)) / (2 * math.pi))
         raise CollocationError(
@@ -320,8 +338,10 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
             f"{change:.3g} ({change / L:.2g} L) when the intervals were doubled, and the "
             f"Chebyshev tail of the tangent is {tail:.3g} (target {tol:.3g}). The rod turns "
             f"through {turns:.3g} full turns (a shape that winds more needs more intervals): "
-            "raise the node budget max_nodes, loosen the tolerance, or reduce the load or "
-            "the length")
+            "raise the node budget max_nodes (--max-nodes; the cost grows as its cube), "
+            "loosen the tolerance rtol (--rtol), or reduce the load or the length. The "
+            "shooting formulation (method 'shooting'; rodlaw rod --method shooting) needs no "
+            "nodes but only solves tips that turn less than half a turn")
     with probing():
         stable = None if follower else _stable(sys_, theta)
     if stable is False:

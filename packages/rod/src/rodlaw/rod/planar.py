@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint
 
+from ._checks import check_scales, vector3
 from .fastlaw import probing, scalar_inverse
 from .laws import Law
 
@@ -77,8 +78,9 @@ class PlanarSolution:
         Further tip angles that satisfy the clamp (unstable or not chosen).
     error_estimate : float
         Shooting: the clamp-angle residual plus the clamp angle's integration error (the
-        final pass against the same pass at 10x looser tolerances), times the length over
-        the slope of the clamp angle in the tip angle (when below 1); plus the inverse
+        final pass against the same pass at 10x looser tolerances), over the slope of the
+        clamp angle in the tip angle, times ``int |dtheta(s) / dtip| ds`` (dead loads; L for
+        follower loads); plus the inverse
         table's curvature error times L^2; plus the integration error of the positions
         (their largest difference between the two passes, at least rtol x L). Collocation:
         the position change at the last doubling of the Chebyshev intervals. Length units.
@@ -223,6 +225,10 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     law.curvature(np.zeros(1))  # refuses a non-invertible law up front
     L = float(length)
     fx, fy, mz = float(force[0]), float(force[1]), float(moment_z)
+    with probing():
+        k0 = float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])
+    check_scales(L, {"law": k0}, vector3((fx, fy, 0.0), "force"),
+                 vector3((0.0, 0.0, mz), "moment_z"))
     qmax = 1.05 * (abs(mz) + math.hypot(fx, fy) * L) + 1e-12
     with probing():
         kscale = max(abs(float(law.curvature(np.array([qmax]))[0])),
@@ -254,7 +260,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     others: list[float] = []
     stable: bool | None = None
     if follower:
-        tip, residual, slope = 0.0, 0.0, 1.0
+        tip, residual, slope, reach = 0.0, 0.0, 1.0, L
     else:
         def g(t: float, tol: float = rtol) -> tuple[float, float]:
             y = shoot(t, ends, tol)[-1]
@@ -274,6 +280,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         # cancel their sign changes), scan again at doubled density, up to 8x
         fine = np.linspace(0.0, L, 201)
         stab: dict[float, bool] = {}
+        reaches: dict[float, float] = {}  # int |d theta(s) / d tip angle| ds of each root
         n_scan = scan
         grid = np.linspace(-math.pi, math.pi, n_scan + 1)
         vals = np.array([clamp_angle(t) for t in grid])
@@ -290,7 +297,10 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
                     root = _refine(g, float(a), float(b), rtol)
                 else:
                     continue
-                stab[root] = bool(np.all(shoot(root, fine, rtol)[1:, 3] > 0))
+                v = shoot(root, fine, rtol)[:, 3]
+                stab[root] = bool(np.all(v[1:] > 0))
+                reaches[root] = float(np.sum(0.5 * (np.abs(v[1:]) + np.abs(v[:-1]))
+                                             * np.diff(fine)))
             if any(stab.values()) or n_scan >= 8 * scan:
                 break
             log.debug("shooting: no stable tip angle among %d scanned: scanning %d",
@@ -319,7 +329,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
                 f"{' (stable)' if stable else ' (NO stable one found)'}, others "
                 f"{[round(r, 6) for r in others]}", RodWarning, stacklevel=2)
         residual, slope = g(tip)
-        residual = abs(residual)
+        residual, reach = abs(residual), reaches[tip]
     # Final pass: (q, theta, x, y) in the tip-angle-zero frame, at the stations and the clamp.
     gx, gy = (fx, fy) if follower else _tip_components(tip, fx, fy)
 
@@ -347,16 +357,17 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     loose = final(sp_all, min(10.0 * rtol, 1e-2), 10.0 * atol)
     count[0] += 2
     integration = float(np.max(np.hypot(loose[2] - ys[2], loose[3] - ys[3])))
-    # the clamp angle's integration error: it shifts the root (dead loads: by that error over
-    # the slope of the clamp angle in the tip angle) or the rigid rotation that puts the clamp
-    # at rest (follower loads); either turns the shape by that angle, moving it by up to L times
     y, clamp = ys[:, :-1], ys[:, -1]
     theta_clamp = float(clamp[1]) + tip  # global clamp angle: 0 for dead loads up to residual
-    # (dead loads: the final pass's own clamp angle is a residual too, its steps differ from
-    # the shooting's)
+    # The clamp angle's error (its integration error, the difference of the two passes; the
+    # clamp residual, and for dead loads the final pass's own clamp angle, whose steps differ
+    # from the shooting's) shifts the root by that angle over the slope of the clamp angle in
+    # the tip angle, which turns the rod at s by the variation dtheta(s)/dtip times that shift:
+    # the positions move by up to the shift times int |dtheta/dtip| ds (dead loads). For
+    # follower loads it turns the rigid rotation that puts the clamp at rest: up to L times.
     angle = (abs(float(loose[1, -1] - ys[1, -1]))
              + max(residual, 0.0 if follower else abs(theta_clamp)))
-    turn = angle * L / min(1.0, abs(slope)) if slope != 0 else math.inf
+    turn = angle * reach / abs(slope) if slope != 0 else math.inf
     # rotate the tip-angle-zero frame by `tip`, then (follower) by -theta_clamp so that the
     # clamp tangent is +x; translate so that the clamp is at the origin
     rot = tip - (theta_clamp if follower else 0.0)

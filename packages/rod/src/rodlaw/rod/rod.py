@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from ._checks import check_scales, vector3
+from ._checks import SCALE_RANGE, check_scales, vector3
 from .collocation import CollocationError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
 from .fastlaw import probing
-from .laws import Law, LinearLaw, NotInvertibleError, check_law
+from .laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
 from .planar import PlanarSolution, ShootingError, solve_planar
 
 __all__ = ["Rod", "RodSolution", "planar_model", "solve_forward"]
@@ -28,7 +29,7 @@ class Rod:
     Parameters
     ----------
     length : float
-        Length L (> 0).
+        Length L, in [1e-100, 1e100].
     bending : (Law, Law)
         Laws about a1 (+y at rest) and a2 (+z at rest).
     torsion : Law
@@ -40,8 +41,10 @@ class Rod:
     torsion: Law = field(default=LinearLaw(1.0))
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.length) and self.length > 0):
-            raise ValueError(f"length must be a finite number > 0, got {self.length!r}")
+        lo, hi = SCALE_RANGE
+        if not (np.isfinite(self.length) and lo <= self.length <= hi):
+            raise ValueError(f"length must be a finite number in [{lo:g}, {hi:g}], got "
+                             f"{self.length!r}")
         if len(self.bending) != 2:
             raise ValueError("bending must be two laws: (about a1, about a2)")
         check_law(self.bending[0], "bending[0] (about a1)")
@@ -74,9 +77,14 @@ class RodSolution:
         The solver's own error estimate of the positions (length units).
     stable : bool or None
         Stability of the returned equilibrium where the solver decides it
-        (planar dead loads); None otherwise.
+        (planar and 3-D dead loads without a 3-D tip moment); None: not assessed.
+    converged : bool
+        True: a returned solution is a converged equilibrium whose numbers are all
+        finite (a solve that finds none raises RuntimeError instead).
     planar : PlanarSolution or None
         The planar solution (planar models), in its own plane's coordinates.
+    detail : SpatialSolution or None
+        The 3-D solution (3-D model).
     """
 
     s: np.ndarray
@@ -92,6 +100,7 @@ class RodSolution:
     stable: bool | None = None
     planar: PlanarSolution | None = None
     detail: Any = None
+    converged: bool = True
 
 
 class _Reflected:
@@ -155,7 +164,8 @@ def _planar_elastica(law: Law, length: float, f2: np.ndarray, s: np.ndarray
     tx, ty = tip["tip"]
     q = (tx - x) * f2[1] - (ty - y) * f2[0]
     return PlanarSolution(s=s, positions=pos, theta=theta, curvature=q / law.EI, moment=q,
-                          tip_angle=float(tip["tip_angle"]), error_estimate=_ELASTICA_ERROR * length,
+                          tip_angle=float(tip["tip_angle"]),
+                          error_estimate=_ELASTICA_ERROR * length,
                           stable=True, method="elastica",
                           _at=lambda sv: np.stack([*elastica_shape(
                               length, float(law.EI), (float(f2[0]), float(f2[1])), sv)[:2],
@@ -188,7 +198,10 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
         collocation for a planar law that is not invertible. ``"collocation"`` is planar only;
         ``"elastica"`` raises where the closed form does not apply.
     rtol, atol : float
-        Integrator tolerances (collocation: Chebyshev tail ``0.1 * rtol``).
+        Integrator tolerances (collocation: Chebyshev tail ``0.1 * rtol``). A rod
+        of length outside [1, 1024] or stiffness at zero curvature outside
+        [2^-10, 2^10] is solved in units of powers of two near L and EI (exactly
+        scaled, then scaled back); ``atol`` then applies in those units.
     stations : int or ndarray
         Number of equally spaced stations, or their arc lengths (strictly
         increasing in [0, L]).
@@ -225,8 +238,27 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
             and max_nodes >= 8):
         raise ValueError(f"max_nodes must be an int >= 8, got {max_nodes!r}")
     L = float(rod.length)
-    check_scales(L, _zero_stiffness(rod), f, m)
+    zero = _zero_stiffness(rod)
+    check_scales(L, zero, f, m)
     s = _stations(stations, L)
+    e0 = max((k for k in zero.values() if k > 0), default=1.0)
+    (llo, lhi), (elo, ehi) = _NATIVE_LENGTH, _NATIVE_STIFFNESS
+    if not (llo <= L <= lhi and elo <= e0 <= ehi):
+        # the solvers' safeguards assume moderate scales: solve in units of powers of two
+        # near L and EI (an exact scaling), then scale back
+        lref, eref = 2.0 ** math.floor(math.log2(L)), 2.0 ** round(math.log2(e0))
+        unit = Rod(L / lref, bending=(_scaled_law(rod.bending[0], lref, eref),
+                                      _scaled_law(rod.bending[1], lref, eref)),
+                   torsion=_scaled_law(rod.torsion, lref, eref))
+        return _unscaled(_forward(unit, f * (lref * lref / eref), m * (lref / eref), follower,
+                                  method, rtol, atol, s / lref, max_nodes), lref, eref)
+    return _forward(rod, f, m, follower, method, rtol, atol, s, max_nodes)
+
+
+def _forward(rod: Rod, f: np.ndarray, m: np.ndarray, follower: bool, method: str, rtol: float,
+             atol: float, s: np.ndarray, max_nodes: int) -> RodSolution:
+    """:func:`solve_forward` on checked inputs, in the rod's units."""
+    L = float(rod.length)
     auto = method == "auto"
     model = planar_model(f, m)
     if model == "3d":
@@ -260,25 +292,125 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
     if sol is None and method == "collocation":
         sol = solve_collocation(law, L, f2, mp, follower=follower, tol=0.1 * rtol,
                                 nodes=min(32, max_nodes), max_nodes=max_nodes, stations=s)
+    elif sol is None and not auto:
+        sol = solve_planar(law, L, np.array([f2[0], f2[1], 0.0]), mp, follower=follower,
+                           rtol=rtol, atol=atol, stations=s)
     elif sol is None:
+        sol = _auto_planar(law, L, f2, mp, follower, rtol, atol, s, max_nodes)
+    return _finite(_embed(sol, model))
+
+
+def _auto_planar(law: Law, L: float, f2: np.ndarray, mp: float, follower: bool, rtol: float,
+                 atol: float, s: np.ndarray, max_nodes: int) -> PlanarSolution:
+    """Shooting, and the collocation formulation where the shooting fails or finds no stable
+    root (a rod that winds more than half a turn, a law whose inverse runs away, a large
+    dead force whose stable root the scan of tip angles misses); the warnings of the
+    formulation whose answer is returned are re-issued."""
+    def collocation() -> tuple[PlanarSolution, list[warnings.WarningMessage]]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            out = solve_collocation(law, L, f2, mp, follower=follower, tol=0.1 * rtol,
+                                    nodes=min(32, max_nodes), max_nodes=max_nodes, stations=s)
+        return out, caught
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         try:
             sol = solve_planar(law, L, np.array([f2[0], f2[1], 0.0]), mp, follower=follower,
                                rtol=rtol, atol=atol, stations=s)
         except ShootingError as exc:
-            if not auto:
-                raise
-            # auto: the collocation formulation solves what the shooting cannot (a rod that
-            # winds more than half a turn, a law whose inverse runs away)
-            log.info("shooting failed (%s): trying the collocation formulation", exc)
-            try:
-                sol = solve_collocation(law, L, f2, mp, follower=follower, tol=0.1 * rtol,
-                                        nodes=min(32, max_nodes), max_nodes=max_nodes,
-                                        stations=s)
-            except CollocationError as exc2:
-                raise CollocationError(
-                    f"no equilibrium found: shooting failed ({exc}), and so did the collocation "
-                    f"formulation ({exc2})") from exc2
-    return _finite(_embed(sol, model))
+            failure: ShootingError | None = exc
+        else:
+            failure = None
+    if failure is not None:
+        log.info("shooting failed (%s): trying the collocation formulation", failure)
+        try:
+            sol, caught = collocation()
+        except CollocationError as exc:
+            raise CollocationError(f"no equilibrium found: shooting failed ({failure}), and so "
+                                   f"did the collocation formulation ({exc})") from exc
+    elif sol.stable is False:
+        log.info("shooting found no stable equilibrium: trying the collocation formulation")
+        try:
+            other, other_caught = collocation()
+        except CollocationError as exc:
+            log.info("collocation failed too (%s): the shooting's root is returned", exc)
+        else:
+            if other.stable:
+                sol, caught = other, other_caught
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return sol
+
+
+#: Lengths and stiffnesses at zero curvature the solvers take as they are (their absolute
+#: safeguards and tolerances assume moderate scales); outside, solve_forward solves the
+#: exactly scaled problem (units: powers of two near L and EI) and scales the result back.
+_NATIVE_LENGTH = (1.0, 2.0**10)
+_NATIVE_STIFFNESS = (2.0**-10, 2.0**10)
+
+
+class _ScaledLaw:
+    """``law`` in units ``lref`` (length) and ``eref`` (stiffness): ``kappa~ = kappa lref``,
+    ``Q~ = Q lref / eref``."""
+
+    def __init__(self, law: Law, lref: float, eref: float) -> None:
+        self.law, self.lref, self.eref = law, lref, eref
+        if hasattr(law, "breakpoints"):
+            self.breakpoints = tuple(float(b) * lref for b in law.breakpoints)
+
+    def moment(self, kappa: Any) -> Any:
+        k = np.asarray(kappa, dtype=float) / self.lref
+        return np.asarray(self.law.moment(k), dtype=float) * (self.lref / self.eref)
+
+    def stiffness(self, kappa: Any) -> Any:
+        k = np.asarray(kappa, dtype=float) / self.lref
+        return np.asarray(self.law.stiffness(k), dtype=float) / self.eref
+
+    def curvature(self, moment: Any) -> Any:
+        q = np.asarray(moment, dtype=float) * (self.eref / self.lref)
+        return np.asarray(self.law.curvature(q), dtype=float) * self.lref
+
+
+def _scaled_law(law: Law, lref: float, eref: float) -> Law:
+    """``law`` in units of ``lref`` and ``eref`` (the fast paths of the solvers kept)."""
+    if type(law) is LinearLaw:
+        return LinearLaw(law.EI / eref)
+    if type(law) is TabulatedLaw:
+        return TabulatedLaw(law.kappa_table * lref, law.moment_table * (lref / eref))
+    return _ScaledLaw(law, lref, eref)
+
+
+def _unscaled(sol: RodSolution, lref: float, eref: float) -> RodSolution:
+    """A solution of the scaled problem in the rod's own units."""
+    mscale = eref / lref
+    planar, detail = sol.planar, sol.detail
+    if planar is not None:
+        at = planar._at
+        planar = replace(planar, s=planar.s * lref, positions=planar.positions * lref,
+                         curvature=planar.curvature / lref, moment=planar.moment * mscale,
+                         error_estimate=planar.error_estimate * lref,
+                         _at=lambda sv: at(np.asarray(sv, dtype=float) / lref) * lref)
+    if detail is not None:
+        sample = detail._sampler
+
+        def sampler(sv: np.ndarray) -> dict[str, np.ndarray]:
+            out = dict(sample(np.asarray(sv, dtype=float) / lref))
+            out.update(s=out["s"] * lref, positions=out["positions"] * lref,
+                       moment=out["moment"] * mscale, curvature=out["curvature"] / lref)
+            return out
+
+        detail = replace(detail, s=detail.s * lref, positions=detail.positions * lref,
+                         moment=detail.moment * mscale, curvature=detail.curvature / lref,
+                         tip_position=detail.tip_position * lref,
+                         tip_force=detail.tip_force * (eref / lref**2),
+                         tip_moment=detail.tip_moment * mscale,
+                         error_estimate=detail.error_estimate * lref, _sampler=sampler,
+                         _length=detail._length * lref)
+    return replace(sol, s=sol.s * lref, positions=sol.positions * lref,
+                   tip_position=sol.tip_position * lref, moment=sol.moment * mscale,
+                   curvature=sol.curvature / lref, error_estimate=sol.error_estimate * lref,
+                   planar=planar, detail=detail)
 
 
 def _zero_stiffness(rod: Rod) -> dict[str, float]:

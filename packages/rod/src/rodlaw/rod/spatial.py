@@ -77,7 +77,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ._checks import vector3
+from ._checks import check_scales, vector3
 from .fastlaw import probing, scalar_inverse
 from .laws import Law, check_law
 from .planar import RodWarning
@@ -139,8 +139,12 @@ class SpatialSolution:
         when the last station is ``L``, as with an integer ``stations``). The
         rotation from rest is ``tip_rotation @ REST_FRAME.T``.
     error_estimate : float
-        Estimated tip-position error (length units): ``L`` times the clamp
-        residual plus ``rtol * L`` for the integration.
+        Estimated position error (length units), measured: twice the largest
+        position difference from the final integration repeated at 10x tighter
+        tolerances (10x looser at scipy's smallest rtol; at least ``rtol * L``),
+        plus, for dead loads, the turn along the rod that the clamp rotation's
+        error (the residual, and its change between the two integrations) causes
+        through the tip rotation's shift, integrated over s.
     iterations : int
         Newton iterations (summed over continuation steps); 0 for follower loads.
     tip_position : ndarray of shape (3,)
@@ -678,6 +682,51 @@ def _stable(sol: Any, length: float) -> bool:
 # ----------------------------------------------------------------------------- output
 
 
+def _error_estimate(sh: _Shooter, shot: _Shot, force: np.ndarray, moment: np.ndarray,
+                    rot: np.ndarray, follower: bool, s: np.ndarray) -> float:
+    """Position error of a solve (length units), measured: the final integration again at 10x
+    tighter tolerances (10x looser at scipy's smallest rtol) gives the integration error (twice
+    the largest position difference; at least ``rtol * L``). For dead loads the clamp
+    rotation's error (the residual, and its change between the two integrations) also shifts
+    the tip rotation by ``Xi^-1`` times itself (``Xi`` the Jacobian of the clamp rotation in
+    the tip rotation), which turns the section at ``s`` by ``xi(s)`` times that shift: the
+    positions move by up to the integral of that turn along the rod."""
+    length, rtol = sh.length, sh.rtol
+    p_tip = np.array([1.0, 0.0, 0.0, 0.0]) if follower else shot.p_tip
+    # the other pass: 10x tighter (its difference is then this pass's own error), or, at
+    # scipy's smallest rtol, 10x looser (a bound when the error grows with the tolerance)
+    other = 0.1 * rtol if 0.1 * rtol >= _RTOL_MIN else min(10.0 * rtol, 1e-2)
+    again = sh.run(p_tip, force, moment, variational=False, dense=True, rtol=other)
+    rot_again = _quat_matrices(again.y[:4, -1:])[0].T if follower else rot
+
+    def positions(sol: Any, turn: np.ndarray) -> np.ndarray:
+        return (sol.sol(length - s)[7:10].T - sol.y[7:10, -1]) @ turn.T
+
+    # twice the difference: an adaptive integrator's error does not fall by the full factor
+    # 10 with the tolerance (measured: by 2.6x from rtol 1e-4 to 1e-5 on a follower load)
+    integration = 2.0 * float(np.max(np.linalg.norm(positions(again, rot_again)
+                                                    - positions(shot.sol, rot), axis=1)))
+    turn = 0.0
+    if not follower:
+        rho = _quat_log(shot.sol.y[:4, -1])
+        errors = (rho, _quat_log(again.y[:4, -1]) - rho)  # residual, integration error
+        if shot.sol.y.shape[0] == 28 and shot.sol.sol is not None:
+            # each error shifts the tip rotation by Xi^-1 error, which turns the section at s
+            # by xi(s) Xi^-1 error (xi the variational states): integrate that turn along s
+            t = np.linspace(0.0, length, 65)
+            xi = shot.sol.sol(t)[10:28].reshape(3, 6, t.size)[:, :3, :]  # xi[j, :, k]
+            try:
+                shifts = [np.linalg.solve(_residual(shot.sol)[1], e) for e in errors]
+            except np.linalg.LinAlgError:
+                return math.inf
+            angle = sum(np.linalg.norm(np.einsum("jik,j->ki", xi, d), axis=1)
+                        for d in shifts)
+            turn = float(np.sum(0.5 * (angle[1:] + angle[:-1]) * np.diff(t)))
+        else:
+            turn = length * sum(float(np.linalg.norm(e)) for e in errors)
+    return float(turn + max(rtol * length, integration))
+
+
 def _sampler(sol: Any, laws: tuple[Law, Law, Law], length: float, rot: np.ndarray
              ) -> Callable[[np.ndarray], dict[str, np.ndarray]]:
     """Stations from the dense output, rigidly rotated by ``rot`` about the clamp."""
@@ -749,6 +798,11 @@ def solve_spatial(laws: Sequence[Law], length: float, force: Any, moment: Any, *
         raise ValueError(f"method must be one of {sorted(_METHODS)}, got {method!r}")
     f = vector3(force, "force")
     m = vector3(moment, "moment")
+    with probing():
+        zero = {name: float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])
+                for name, law in zip(("laws[0] (about a1)", "laws[1] (about a2)",
+                                      "laws[2] (torsion, about a3)"), laws3, strict=True)}
+    check_scales(length, zero, f, m)
     s = _stations(stations, length)
     # |m_i| <= |q(s)| <= |M| + (L - s) |F| on every trial shape (inextensible rod)
     bound = 1.001 * (float(np.linalg.norm(m)) + length * float(np.linalg.norm(f)))
@@ -772,10 +826,11 @@ def solve_spatial(laws: Sequence[Law], length: float, force: Any, moment: Any, *
     sample = _sampler(shot.sol, laws3, length, rot)
     out = sample(s)
     tip = sample(np.array([length]))
+    estimate = _error_estimate(sh, shot, f, m, rot, follower, np.append(s, length))
     return SpatialSolution(
         s=s, positions=out["positions"], frames=out["frames"], moment=out["moment"],
         curvature=out["curvature"], tip_rotation=tip["frames"][0],
-        error_estimate=float(length * (shot.residual + rtol)), iterations=shot.iterations,
+        error_estimate=estimate, iterations=shot.iterations,
         tip_position=tip["positions"][0], tip_force=tip_f, tip_moment=tip_m,
         clamp_residual=shot.residual, stable=stable, follower=follower,
         load_steps=shot.load_steps, nfev=sh.nfev, method=sh.method, _sampler=sample,

@@ -327,6 +327,9 @@ def _add_rod(sub: argparse._SubParsersAction) -> None:
                    help="integrator relative tolerance in (0, 1) (default 1e-10)")
     p.add_argument("--stations", type=_int_at_least("--stations", 2), default=101,
                    help="output stations (default 101)")
+    p.add_argument("--max-nodes", type=_int_at_least("--max-nodes", 8), default=512,
+                   help="collocation's node budget: the most intervals it may refine to "
+                        "(default 512)")
     p.set_defaults(run=_run_rod)
 
 
@@ -362,7 +365,7 @@ def _run_rod(args: argparse.Namespace, out: _Sink) -> int:
     try:
         sol = solve_forward(rod, force=args.force, moment=args.moment, follower=args.follower,
                             method=args.method, rtol=args.rtol, atol=1e-2 * args.rtol,
-                            stations=args.stations)
+                            stations=args.stations, max_nodes=args.max_nodes)
     except RuntimeError as exc:  # ShootingError, CollocationError: no equilibrium found
         reason = _cli_wording(str(exc), "rod")
         _emit({"converged": False, "error": reason, **given,
@@ -909,7 +912,7 @@ _API_NAMES = {
     "shape": "--shape", "scene": "SCENE", "names": "BENCH", "bench": "BENCH", "view": "--view",
 }
 #: API options that the command line does not offer
-_API_ONLY = ("max_nodes", "plane_tol", "min_step")
+_API_ONLY = ("plane_tol", "min_step")
 #: the path-valued arguments of each command and their spellings
 _PATH_ARGS = {"shape": "--shape", "file": "FILE", "scene": "SCENE", "out": "--out",
               "save": "--save", "baseline": "--baseline"}
