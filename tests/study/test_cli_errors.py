@@ -236,14 +236,15 @@ def test_rod_exit_2_is_a_json_object_and_success_has_converged(
 
     def fail(*args: Any, **kwargs: Any) -> None:
         raise ShootingError("no tip angle satisfies the clamp; raise max_nodes or try "
-                            "method='collocation'")
+                            "method='collocation' with plane_tol")
 
     monkeypatch.setattr(rodlaw.rod, "solve_forward", fail)
     code, text, err = run([*ROD, *F1, "--json"], capsys)
     obj = strict_json(text)
     assert code == 2 and obj["converged"] is False and obj["rod"]["length"] == 10
-    # API spellings become the command line's: --method collocation; max_nodes is API only
-    assert "--method collocation" in obj["error"] and "(Python API only)" in obj["error"]
+    # API spellings become the command line's: --method collocation; plane_tol is API only
+    assert "--method collocation" in obj["error"]
+    assert "plane_tol (Python API only)" in obj["error"]
     assert "Traceback" not in err
 
 

@@ -954,6 +954,10 @@ def _cli_wording(message: str, command: str | None,
             else match.group(0)
 
     message = re.sub(r"\b([A-Za-z_]\w*)=(['\"]?)([\w.+-]+)\2", inline, message)
+    for option in sorted(options):  # bare multi-word API names the command offers
+        name = option[2:].replace("-", "_")
+        if option.startswith("--") and "_" in name:
+            message = re.sub(rf"(?<![\w-]){name}\b(?! \(--)", f"{name} ({option})", message)
     for name in _API_ONLY:
         message = re.sub(rf"\b{name}\b(?! \(Python API only\))",
                          f"{name} (Python API only)", message)
