@@ -401,7 +401,10 @@ def test_the_cli_method_list_matches_the_inverse() -> None:
     import rodlaw.rod.inverse  # noqa: F401 - registers the filter methods
     from rodlaw.rod import curvature
 
-    assert set(cli.CURVATURE_METHODS) == set(curvature.METHODS) | set(curvature._PLUGINS)
+    # the built-in methods (other tests register extra ones into the same registry)
+    registered = set(curvature.METHODS) | set(curvature._PLUGINS)
+    assert set(curvature.METHODS) | {"kalman", "gdm"} == set(cli.CURVATURE_METHODS)
+    assert set(cli.CURVATURE_METHODS) <= registered
 
 
 # ---------------------------------------------------------------------- render
