@@ -1,7 +1,7 @@
 """rodlaw against the independent OpenSeesPy model: the committed fixture.
 
 The tests that need the OpenSeesPy driver itself (its numpy residual, a live run) live in
-``tests/study/bench/test_opensees_peer.py``: the driver is :mod:`rodlaw.study.bench.opensees`,
+``tests/bench/test_opensees_peer.py``: the driver is :mod:`rodlaw.bench.opensees`,
 and these tests also run with only rodlaw-lattice installed.
 """
 

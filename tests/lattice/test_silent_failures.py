@@ -135,7 +135,7 @@ def test_option_classes_check_rtol_too() -> None:
 @pytest.mark.parametrize(("method", "solver"), METHODS_SOLVERS)
 def test_a_load_above_atol_never_converges_in_zero_iterations(method: str, solver: str) -> None:
     lat = small()
-    for shear in (1e-12, 1e-4):
+    for shear in (1e-6, 1e-4):
         eq = solve_static(lat, TipLoad(force=(0, shear, 0)), method=method, solver=solver,
                           rtol=0.9)  # a loose tolerance: still not the unloaded state
         assert eq.converged and eq.iterations >= 1
@@ -144,20 +144,36 @@ def test_a_load_above_atol_never_converges_in_zero_iterations(method: str, solve
 
 
 @pytest.mark.parametrize(("method", "solver"), METHODS_SOLVERS)
-def test_a_load_below_the_round_off_floor_is_still_solved(method: str, solver: str) -> None:
-    """On the 30-cell lattice the residual's round-off floor (~1e-13) exceeds atol (1e-14): a
-    load between them once 'converged' in 0 iterations with the tip at rest."""
+@pytest.mark.parametrize("shear", [1e-16, 5e-14, 1e-20, 1e-60, 1e-90])
+def test_a_load_too_small_to_resolve_is_refused(method: str, solver: str,
+                                                shear: float) -> None:
+    """Loads whose response is below the positions' round-off once came back 'converged' with
+    the tip at rest (or 16% off): on the 30-cell lattice the residual's round-off floor
+    (~1e-13) exceeds atol (1e-14), and positions resolve displacements only to ~5e-14."""
     lat = Lattice.cantilever(cells=30, section=(2, 2))
-    eq = solve_static(lat, TipLoad(force=(0, 5e-14, 0)), method=method, solver=solver)
-    assert eq.converged and eq.iterations >= 1 and eq.tip_displacement[1] > 0
+    with pytest.raises(ValueError, match="too small to resolve") as info:
+        solve_static(lat, TipLoad(force=(0, shear, 0)), method=method, solver=solver)
+    assert "larger load" in str(info.value)
 
 
 @pytest.mark.parametrize(("method", "solver"), METHODS_SOLVERS)
-def test_a_load_below_atol_is_the_reference_state(method: str, solver: str) -> None:
-    eq = solve_static(small(), TipLoad(force=(0, 1e-16, 0)), method=method, solver=solver)
-    assert eq.converged and eq.iterations == 0
-    assert eq.residual <= eq.info["atol"]
-    assert_all_finite(eq)
+def test_a_small_resolvable_load_is_linear(method: str, solver: str) -> None:
+    lat = Lattice.cantilever(cells=30, section=(2, 2))
+    if method == "relaxation":  # stops at the round-off floor, 1e-3 of this load: it says so
+        with pytest.warns(LatticeWarning, match="round-off floor"):
+            eq = solve_static(lat, TipLoad(force=(0, 1e-10, 0)), method=method, solver=solver)
+        ref = solve_static(lat, TipLoad(force=(0, 1e-8, 0))).tip_displacement[1] / 1e-8
+        assert abs(eq.tip_displacement[1] / 1e-10 / ref - 1) < 1e-2
+        return
+    tips = [solve_static(lat, TipLoad(force=(0, f, 0)), method=method,
+                         solver=solver).tip_displacement[1] / f for f in (1e-10, 1e-8)]
+    assert tips[0] > 0 and abs(tips[0] / tips[1] - 1) < 1e-5
+
+
+def test_no_load_is_the_reference_state() -> None:
+    eq = solve_static(small(), TipLoad(force=(0, 0, 0)))
+    assert eq.converged and eq.iterations == 0 and eq.residual == 0.0
+    assert np.all(eq.tip_displacement == 0.0)
 
 
 @pytest.mark.parametrize("scale", [1e-60, 1e-20, 1e30])

@@ -218,9 +218,9 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
         uf = fac.solve(f_ref)
         if dl is None:
             f0 = float(np.linalg.norm(f_ref))
-            if f0 <= opts.atol:  # the reference state's residual is exactly the load
+            if f0 == 0.0:  # the reference state's residual is exactly the load
                 return PathResult(u, lam, True, 0, f0, opts.atol, [f0], [*factors, 1.0],
-                                  [*states, u.copy()], "no load (below atol)")
+                                  [*states, u.copy()], "no load")
             dl = options.initial * float(np.linalg.norm(uf))
             dl0 = dl
             if not (math.isfinite(dl) and dl > 0):

@@ -43,8 +43,10 @@ class NewtonOptions:
         (see :func:`tolerance`); the result reports the tolerance applied.
         Must lie in (0, 1): at ``rtol >= 1`` the unloaded state would pass for
         the equilibrium of any load. The unloaded (reference) state itself, whose
-        residual is exactly the load, is accepted only when that is at most
-        ``atol``: a load above ``atol`` never converges in 0 iterations.
+        residual is exactly the load, is accepted only under no load at all: a load,
+        however small against ``atol`` or the round-off floor, always takes a Newton
+        step (which in the linear range is the answer, accurate to the solver's
+        relative precision).
     atol : float
         Absolute force tolerance (lattice force units).
     max_iter : int
@@ -137,13 +139,13 @@ def newton(
         return NewtonResult(u, st, False, 0, norm, tol, history,
                             "non-finite residual or tolerance at the start state")
     # at the reference state the residual is exactly the load (no round-off): it is in
-    # equilibrium only if the load is below the absolute tolerance
+    # equilibrium only under no load, never because the load is below a tolerance
     at_rest = not np.any(u)
     start = norm
     fac: Factorization | None = None
     last_step = float("inf")
     for it in range(1, opts.max_iter + 1):
-        if norm <= (min(tol, opts.atol) if (it == 1 and at_rest) else tol):
+        if norm <= (0.0 if (it == 1 and at_rest) else tol):
             return NewtonResult(u, st, True, it - 1, norm, tol, history, "converged", fac,
                                 last_step)
         try:

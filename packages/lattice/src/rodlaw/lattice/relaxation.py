@@ -44,7 +44,7 @@ class RelaxationOptions:
     rtol, atol : float
         Converged when ``|R| <= atol + rtol * |f_ext|``; ``rtol`` in (0, 1),
         ``atol >= 0``. The unloaded start, whose residual is exactly the load, is
-        accepted only when the load is at most ``atol``.
+        accepted only under no load.
     max_iter : int
         Pseudo-time steps allowed (``solve_static``'s ``max_iter``, the CLI's
         ``--max-iter``, counts Newton iterations and does not set this).
@@ -133,7 +133,7 @@ def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0
     if not (np.isfinite(norm) and np.isfinite(tol)):
         return RelaxationResult(u, False, 0, norm, tol, history,
                                 "non-finite residual or tolerance at the start state")
-    # the reference state's residual is exactly the load: accepted only below atol
+    # the reference state's residual is exactly the load: accepted only under no load
     at_rest = not np.any(u)
     start = max(norm, tol)
     dt = float(opts.time_step)
@@ -142,7 +142,7 @@ def dynamic_relaxation(asm: Assembler, opts: RelaxationOptions, lam: float = 1.0
                   f"sqrt(mass_safety) = {np.sqrt(opts.mass_safety):.3g} with viscous damping")
     ke_prev = 0.0
     for it in range(1, opts.max_iter + 1):
-        if norm <= (min(tol, opts.atol) if (it == 1 and at_rest) else tol):
+        if norm <= (0.0 if (it == 1 and at_rest) else tol):
             return RelaxationResult(u, True, it - 1, norm, tol, history, "converged")
         if it % opts.mass_refresh == 0:
             m = _masses(asm, u, lam, opts.mass_safety)

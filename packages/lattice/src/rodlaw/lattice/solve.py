@@ -31,6 +31,34 @@ log = logging.getLogger("rodlaw.lattice")
 METHODS = ("newton", "arc-length", "relaxation")
 
 
+#: A displacement must exceed the node positions' round-off (``8 eps`` times the lattice's
+#: extent) this many times: below it, the positions cannot hold the answer to 1e-6.
+RESOLUTION = 1e6
+
+
+def _check_resolved(asm: Assembler, u: np.ndarray, converged: bool) -> None:
+    """Refuse a load whose response the node positions cannot represent.
+
+    Positions are stored in absolute coordinates, so they resolve a displacement only down to
+    their round-off, ``8 eps`` times the lattice's extent (5e-14 on the paper's lattice). A
+    load whose response lies below :data:`RESOLUTION` times that would come back as round-off
+    (a tip of 0, or 16% off), however converged the residual looks.
+    """
+    if not converged:
+        return
+    umax = float(np.max(np.abs(u))) if u.size else 0.0
+    f_ext = float(np.linalg.norm(asm.free_vector(asm.external(asm.state(
+        asm.full_positions(np.zeros_like(u))), 1.0))))
+    if f_ext > 0 and umax < RESOLUTION * asm.position_roundoff:
+        raise ValueError(
+            f"load is too small to resolve: its largest displacement ({umax:.3g}) is below "
+            f"{RESOLUTION:.0e} times the round-off of the node positions "
+            f"({asm.position_roundoff:.3g} for this lattice's size), so the answer would be "
+            "round-off. Apply a larger load (the response is linear at this size: scale the "
+            "result back) or express the lattice in units where its loads are larger "
+            "(--force, --moment)")
+
+
 def solve_static(
     lattice: Lattice,
     load: TipLoad | NodalLoad | Iterable[TipLoad | NodalLoad],
@@ -152,6 +180,7 @@ def solve_static(
     # the solvers test every residual, step and state for finiteness themselves: numpy's
     # floating-point warnings on the way (an overflowing iterate) would only be noise
     pr: PathResult | None = None
+    floor_limited, f_ext = False, 0.0
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
         if method == "relaxation":
             ropts = relaxation or RelaxationOptions()
@@ -165,6 +194,9 @@ def solve_static(
             factors, states = ([0.0, 1.0], [np.zeros_like(u), u]) if rr.converged else (
                 [0.0], [np.zeros_like(u)])
             info["damping"] = ropts.damping
+            f_ext = float(np.linalg.norm(asm.free_vector(asm.external(
+                asm.state(asm.full_positions(np.zeros_like(u))), 1.0))))
+            floor_limited = rr.converged and tol > 10.0 * (atol + rtol * f_ext)
         else:
             pr = (arc_length(asm, lin, opts, arc or ArcLength()) if method == "arc-length"
                   else load_control(asm, lin, opts, stepping))
@@ -176,6 +208,14 @@ def solve_static(
 
         u, lam_reached, converged, residual, tol, reason = _finite_state(
             asm, opts, u, lam_reached, converged, residual, tol, reason, factors, states)
+        _check_resolved(asm, u, converged)
+        if floor_limited:
+            warnings.warn(
+                f"dynamic relaxation stopped at the residual's round-off floor ({tol:.3g}), "
+                f"{tol / max(f_ext, 1e-300):.2g} of the load: the requested rtol ({rtol:g}) "
+                "is out of reach at this load, and relaxation's answer is only as accurate "
+                "as that floor (Newton, --method newton, steps to the linear answer "
+                "exactly); apply a larger load or use Newton", LatticeWarning, stacklevel=2)
         positions = asm.full_positions(u)
         stable = _stability(asm, lattice, loads, method, converged, check_stability, pr,
                             positions)

@@ -13,9 +13,11 @@ output would be created.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import tempfile
 from pathlib import Path, PurePath
 from typing import Any
 
@@ -129,7 +131,23 @@ def check_output(path: str | os.PathLike[str], *, name: str, folder: bool,
         raise ValueError(f"{name} {text!r}: {str(anc)!r} is a file, so the {kind} cannot be "
                          "created below it; choose another location")
     target = p if (folder and into and p.is_dir()) else anc
-    if not os.access(target, os.W_OK | os.X_OK):
+    if not os.access(target, os.W_OK | os.X_OK) or not _can_create_in(target):
         raise ValueError(f"{name} {text!r}: no permission to write in {str(target)!r}; choose "
                          "a writable location")
     return p
+
+
+def _can_create_in(folder: Path) -> bool:
+    """Whether a file can really be created in ``folder``: a probe file, removed at once.
+
+    ``os.access`` answers yes to root everywhere, also on read-only mounts and in pseudo file
+    systems such as /proc, where the write would fail only after the work.
+    """
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".rodlaw-probe-", dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+    return True
