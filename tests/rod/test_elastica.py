@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from rodlaw.rod.elastica import ALPHA_MAX, elastica_shape, elastica_tip
+from rodlaw.rod.forward.elastica import ALPHA_MAX, elastica_shape, elastica_tip
 
 
 def _shoot(

@@ -1,4 +1,4 @@
-"""Filter-based curvature reconstruction (rodlaw.rod.filtering) on forward-solver shapes.
+"""Filter-based curvature reconstruction (rodlaw.rod.inverse.filtering) on forward-solver shapes.
 
 Shapes: L = 30, EI = 1.25, dead tip force (0, 0.004, 0) and (0, 0.02, 0), 31 stations
 (s = 0..30), exact curvature = sol.curvature[:, 1]. Noise: Gaussian, standard deviation 1e-3 on
@@ -18,15 +18,15 @@ import numpy as np
 import pytest
 from scipy.interpolate import make_smoothing_spline
 
-import rodlaw.rod.filtering as fl
-from rodlaw.rod.filtering import (
+import rodlaw.rod.inverse.filtering as fl
+from rodlaw.rod.forward.rod import Rod, solve_forward
+from rodlaw.rod.inverse.filtering import (
     curvature_by_filter,
     gdm_filter,
     planar_step,
     reconstruct_curvature,
 )
 from rodlaw.rod.laws import LinearLaw
-from rodlaw.rod.rod import Rod, solve_forward
 
 L, EI, NOISE, SEEDS = 30.0, 1.25, 1e-3, range(10)
 FORCES = (0.004, 0.02)

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from rodlaw.rod import LinearLaw, Rod, RodWarning, solve_forward
-from rodlaw.rod.collocation import solve_collocation
-from rodlaw.rod.elastica import elastica_tip
-from rodlaw.rod.planar import solve_planar
+from rodlaw.rod.forward.collocation import solve_collocation
+from rodlaw.rod.forward.elastica import elastica_tip
+from rodlaw.rod.forward.planar import solve_planar
 
 EI, L = 1.25, 30.0
 

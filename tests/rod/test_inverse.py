@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from rodlaw.rod import curvature as cv
+from rodlaw.rod.forward.rod import Rod, RodSolution, solve_forward
 from rodlaw.rod.inverse import InverseResult, LawSamples, invert_shape
+from rodlaw.rod.inverse import curvature as cv
 from rodlaw.rod.laws import LinearLaw
-from rodlaw.rod.rod import Rod, RodSolution, solve_forward
 
 L, EI, N = 30.0, 1.25, 31
 CASES = {
@@ -392,7 +392,7 @@ def test_registered_method_by_name() -> None:
 
 def test_registered_points_method() -> None:
     # takes="points": the plug-in gets s and the in-plane points (u, v) from the clamp, as
-    # rodlaw.rod.filtering.curvature_by_filter expects; here it runs the built-in fd on them
+    # rodlaw.rod.inverse.filtering.curvature_by_filter expects; here it runs the built-in fd on them
     sol = forward("moment")
     got = {}
 

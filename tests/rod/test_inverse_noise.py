@@ -36,7 +36,7 @@ import numpy as np
 import pytest
 
 from rodlaw.rod import LinearLaw, Rod, RodSolution, invert_shape, solve_forward
-from rodlaw.rod.filtering import curvature_by_filter
+from rodlaw.rod.inverse.filtering import curvature_by_filter
 
 L, EI, N, FY = 30.0, 1.25, 31, 0.004
 H = L / (N - 1)

@@ -85,7 +85,7 @@ def test_rod_rejects_bad_length(bad: float) -> None:
 @pytest.mark.parametrize("alpha", [0.25, 1.0, 3.0, 10.0])
 def test_shooting_matches_the_closed_form_elastica(alpha: float) -> None:
     # two independent formulations: shooting from the free end vs elliptic integrals
-    from rodlaw.rod.elastica import elastica_tip
+    from rodlaw.rod.forward.elastica import elastica_tip
 
     p = alpha * EI / L**2
     sol = solve_forward(Rod(L, (LinearLaw(EI), LinearLaw(EI))), force=(0, p, 0), rtol=1e-12,

@@ -28,15 +28,15 @@ from rodlaw.rod import (
     Rod,
     RodWarning,
     ShootingError,
-    elastica,
     elastica_shape,
     elastica_tip,
     solve_collocation,
     solve_forward,
     solve_spatial,
 )
-from rodlaw.rod import rod as rod_module
-from rodlaw.rod.elastica import ALPHA_SERIES
+from rodlaw.rod.forward import elastica
+from rodlaw.rod.forward import rod as rod_module
+from rodlaw.rod.forward.elastica import ALPHA_SERIES
 
 EI, L = 1.25, 30.0
 ROD = Rod(L, (LinearLaw(EI), LinearLaw(EI)), LinearLaw(EI))

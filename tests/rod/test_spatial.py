@@ -7,11 +7,11 @@ import warnings
 import numpy as np
 import pytest
 
-from rodlaw.rod import spatial
-from rodlaw.rod.elastica import elastica_tip
+from rodlaw.rod.forward import spatial
+from rodlaw.rod.forward.elastica import elastica_tip
+from rodlaw.rod.forward.planar import RodWarning, solve_planar
+from rodlaw.rod.forward.spatial import REST_FRAME, SpatialSolution, solve_spatial
 from rodlaw.rod.laws import LinearLaw, NotInvertibleError, TabulatedLaw
-from rodlaw.rod.planar import RodWarning, solve_planar
-from rodlaw.rod.spatial import REST_FRAME, SpatialSolution, solve_spatial
 
 L, EI, GJ = 30.0, 1.25, 1.0
 LIN = (LinearLaw(EI), LinearLaw(EI), LinearLaw(GJ))

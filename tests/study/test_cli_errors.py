@@ -174,14 +174,8 @@ BAD = [
     (["study", "--out", "{afile}"], 1, "--out", "not a folder"),
     (["study", "--out", "{afile}/sub"], 1, "--out", "is a file"),
     (["study", "--render"], 1, "--render", "unrecognized"),
-    # estimators, bench, top level
+    # estimators, top level (rodlaw bench's rows are rodlaw-bench's: tests/bench/test_cli_bench.py)
     (["estimators", "--all"], 1, "--all", "unrecognized"),
-    (["bench", "everything", "--quick"], 1, "BENCH", "everything"),
-    (["bench", "rod", "--quick", "--out", "{afile}"], 1, "--out", "not a folder"),
-    (["bench", "rod", "--quick", "--out", "{afile}/deeper"], 1, "--out", "is a file"),
-    (["bench", "rod", "--quick", "--workers", "0"], 1, "--workers", ">= 1"),
-    (["bench", "rod", "--quick", "--baseline", "{dir}/none.csv"], 1, "--baseline",
-     "no such file"),
     (["frobnicate"], 1, "COMMAND", "invalid choice"),
     ([], 1, "COMMAND", "no command"),
 ]
@@ -313,8 +307,7 @@ def test_unwritable_output_is_refused_before_the_work(tmp_path: Path,
     monkeypatch.setattr(_output.os, "access", lambda path, mode: False)  # a read-only folder
     for argv, option in (
             (["lattice", *F1, "--save", str(tmp_path / "ro" / "x.npz")], "--save"),
-            (["study", "--out", str(tmp_path / "ro")], "--out"),
-            (["bench", "rod", "--quick", "--out", str(tmp_path / "ro")], "--out")):
+            (["study", "--out", str(tmp_path / "ro")], "--out")):
         code, text, _ = run([*argv, "--json"], capsys)
         obj = strict_json(text)
         assert code == 1 and obj["parameter"] == option and "no permission" in obj["error"]
@@ -335,26 +328,6 @@ def test_an_os_error_during_the_write_is_one_line(tmp_path: Path,
     obj = strict_json(text)
     assert code == 1 and obj["parameter"] == "--save" and "Permission denied" in obj["error"]
     assert "Traceback" not in err
-
-
-def test_unreachable_scheduler_is_a_quick_one_line_error(monkeypatch: pytest.MonkeyPatch,
-                                                        capsys: pytest.CaptureFixture[str],
-                                                        tmp_path: Path) -> None:
-    pytest.importorskip("distributed")
-    import time
-
-    from rodlaw.study.bench import sweep
-
-    connect = sweep._connect
-    monkeypatch.setattr(sweep, "_connect", lambda address, timeout: connect(address, 0.5))
-    start = time.perf_counter()
-    code, text, err = run(["bench", "rod", "--quick", "--out", str(tmp_path / "b"),
-                           "--scheduler", "tcp://127.0.0.1:1", "--json"], capsys)
-    obj = strict_json(text)
-    assert code == 1 and obj["parameter"] == "--scheduler"
-    assert "omit" in obj["error"] or "without a scheduler" in obj["error"]
-    assert time.perf_counter() - start < 20 and "Traceback" not in err
-    assert not (tmp_path / "b").exists()
 
 
 # ---------------------------------------------------------------------- estimate's checks
@@ -398,8 +371,7 @@ def test_poor_fit_warning_in_the_api(files: dict[str, Path]) -> None:
 
 
 def test_the_cli_method_list_matches_the_inverse() -> None:
-    import rodlaw.rod.inverse  # noqa: F401 - registers the filter methods
-    from rodlaw.rod import curvature
+    from rodlaw.rod.inverse import curvature
 
     # the built-in methods (other tests register extra ones into the same registry)
     registered = set(curvature.METHODS) | set(curvature._PLUGINS)

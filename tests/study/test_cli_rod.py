@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from rodlaw.rod.elastica import elastica_tip
+from rodlaw.rod import elastica_tip
 from rodlaw.study.cli import main
 
 

@@ -298,7 +298,7 @@ def test_noise_that_the_inverse_cannot_invert_is_exit_2_and_names_the_noise(
 
 
 def test_the_chord_message_mentions_noise() -> None:
-    from rodlaw.rod.curvature import chords
+    from rodlaw.rod.inverse.curvature import chords
 
     s = np.arange(6.0)
     v = np.array([0.0, 0.0, 1.5, -1.5, 1.5, 0.0])  # noise larger than the spacing

@@ -57,3 +57,11 @@ def test_examples_have_main_and_the_options() -> None:
     for name in names:
         text = (EXAMPLES / f"{name}.py").read_text()
         assert "def main(argv" in text and "--small" in text and "--out" in text
+
+
+def test_render_examples_share_one_helper() -> None:
+    # the command line, the calibrated rod, the notes and the render call live in one module
+    for name in ("render_case1", "render_case2", "render_nonhomogeneous"):
+        text = (EXAMPLES / f"{name}.py").read_text()
+        assert "from _render_common import" in text
+        assert "def calibrated_rod" not in text and "catch_warnings" not in text

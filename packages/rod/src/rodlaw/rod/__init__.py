@@ -1,22 +1,54 @@
 """rodlaw.rod: the static Kirchhoff rod, forward (loads to shape) and inverse (shape to samples).
 
-Forward: :func:`solve_forward` picks the smallest model the tip wrench needs (planar about a2
-or a1, or 3-D) and the cheapest formulation that applies (closed-form elastica, shooting from
-the free end, or Chebyshev collocation for laws that are not invertible); the result says
-which. Inverse: :func:`invert_shape` turns a measured centerline (and section frames) under
-known tip loads into curvature-moment samples per deformation mode (:class:`LawSamples`).
+The layout follows the two directions:
+
+``rodlaw.rod.forward``
+    :func:`solve_forward` picks the smallest model the tip wrench needs (planar about a2 or
+    a1, or 3-D) and the cheapest formulation that applies (closed-form elastica, shooting
+    from the free end, or Chebyshev collocation for laws that are not invertible); the
+    result says which.
+``rodlaw.rod.inverse``
+    :func:`invert_shape` turns a measured centerline (and section frames) under known tip
+    loads into curvature-moment samples per deformation mode (:class:`LawSamples`), with the
+    curvature methods of one static table (``rodlaw.rod.inverse.curvature.METHODS``);
+    :func:`clamp_frame` first moves a shape given in any frame into the clamp frame.
+shared (this level)
+    the laws (``laws``), their fast scalar inverses (``fastlaw``) and the input checks and
+    warning class (``_checks``).
+
+Every public name is importable from ``rodlaw.rod`` itself.
 """
 
-from ._checks import vector3
-from .collocation import CollocationError, solve_collocation
-from .elastica import elastica_shape, elastica_tip
-from .inverse import InverseResult, LawSamples, invert_shape
+from ._checks import RodWarning, vector3
+from .forward import (
+    CollocationError,
+    PlanarSolution,
+    Rod,
+    RodSolution,
+    ShootingError,
+    SpatialSolution,
+    elastica_shape,
+    elastica_tip,
+    planar_model,
+    solve_collocation,
+    solve_forward,
+    solve_planar,
+    solve_spatial,
+)
+from .inverse import (
+    ClampFrame,
+    InverseResult,
+    LawSamples,
+    TangentEstimate,
+    clamp_frame,
+    estimate_clamp_tangent,
+    invert_shape,
+    rotation_to_x,
+)
 from .laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
-from .planar import PlanarSolution, RodWarning, ShootingError, solve_planar
-from .rod import Rod, RodSolution, planar_model, solve_forward
-from .spatial import SpatialSolution, solve_spatial
 
 __all__ = [
+    "ClampFrame",
     "CollocationError",
     "InverseResult",
     "Law",
@@ -30,11 +62,15 @@ __all__ = [
     "ShootingError",
     "SpatialSolution",
     "TabulatedLaw",
+    "TangentEstimate",
     "check_law",
+    "clamp_frame",
     "elastica_shape",
     "elastica_tip",
+    "estimate_clamp_tangent",
     "invert_shape",
     "planar_model",
+    "rotation_to_x",
     "solve_collocation",
     "solve_forward",
     "solve_planar",

@@ -1,4 +1,4 @@
-"""Input checks shared by the rod modules."""
+"""Input checks and the warning class shared by the rod modules (forward and inverse)."""
 
 from __future__ import annotations
 
@@ -6,6 +6,10 @@ import math
 from typing import Any
 
 import numpy as np
+
+
+class RodWarning(UserWarning):
+    """A warning that rodlaw.rod raises on purpose."""
 
 
 def vector3(value: Any, name: str) -> np.ndarray:

@@ -52,6 +52,11 @@ Methods (all with the clamp condition built in; names for :func:`estimate`):
     divided difference of kappa (default 3: a quadratic curvature is not
     penalized; 2 would pull kappa'' to 0 at the free end, right for a tip force
     but wrong with a tip moment).
+``"kalman"``, ``"gdm"`` (:func:`rodlaw.rod.inverse.filtering.curvature_by_filter`)
+    The paper's filter-based input reconstruction, on the points (see that module).
+
+These are the rows of the static table :data:`METHODS` (one :class:`Method` each: the
+function, what it takes, whether it takes the noise); :func:`register_method` adds others.
 
 For ``"spline"`` and ``"tikhonov"`` the regularization ``lam`` is chosen from the
 data when not given: ``rule="reml"`` (default: restricted maximum likelihood,
@@ -89,8 +94,10 @@ from __future__ import annotations
 import logging
 import math
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import partial
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -99,15 +106,19 @@ from scipy.linalg import cholesky, eigh
 from scipy.linalg.lapack import dtrtri
 from scipy.optimize import brentq, minimize_scalar
 
+from . import filtering
+
 __all__ = [
     "METHODS",
     "AngleMethod",
     "Chords",
     "CurvatureFit",
+    "Method",
     "chords",
     "estimate",
     "finite_difference",
     "frame_curvature",
+    "method_names",
     "register_method",
     "rotation_log",
     "savitzky_golay",
@@ -699,18 +710,51 @@ def smoothing_spline(ch: Chords, *, smoothing: float | None = None, rule: str | 
                         BSpline(basis.t, basis.c @ coef, basis.k))
 
 
-# ----------------------------------------------------------------------------- registry
+# ----------------------------------------------------------------------------- table
 
-METHODS: dict[str, Callable[..., CurvatureFit]] = {
-    "fd": finite_difference,
-    "savgol": savitzky_golay,
-    "spline": smoothing_spline,
-    "tikhonov": tikhonov,
-}
-"""Built-in methods by name: ``f(chords, **options) -> CurvatureFit``."""
 
-_PLUGINS: dict[str, tuple[AngleMethod, str]] = {}
+@dataclass(frozen=True)
+class Method:
+    """One curvature method of the table: how to call it and what it takes.
+
+    Attributes
+    ----------
+    fn : callable
+        ``takes="chords"``: ``fn(chords, **options) -> CurvatureFit`` (the built-in methods on
+        ``Theta``; the chord-defect corrections of :func:`estimate` apply). ``takes="theta"``:
+        ``fn(s, theta, **options) -> kappa``. ``takes="points"``: ``fn(s, points, **options)
+        -> kappa`` with points (n, 2) the in-plane coordinates relative to the clamp.
+    takes : {"chords", "theta", "points"}
+    noise : bool
+        The method takes the point noise as an option (``noise=``), as the regularized
+        methods (for the discrepancy rule) and the filters (fixed instead of estimated) do.
+    """
+
+    fn: Callable[..., Any]
+    takes: str = "chords"
+    noise: bool = False
+
+
+METHODS: Mapping[str, Method] = MappingProxyType({
+    "tikhonov": Method(tikhonov, noise=True),  # the default
+    "spline": Method(smoothing_spline, noise=True),
+    "savgol": Method(savitzky_golay),
+    "fd": Method(finite_difference),
+    # the paper's filter-based input reconstruction (rodlaw.rod.inverse.filtering)
+    "kalman": Method(partial(filtering.curvature_by_filter, method="kalman"), "points", True),
+    "gdm": Method(partial(filtering.curvature_by_filter, method="gdm"), "points", True),
+})
+"""The built-in curvature methods by name (read-only): the names :func:`estimate`,
+``invert_shape(method=...)`` and the CLI's ``--method`` accept, besides those added with
+:func:`register_method`."""
+
+_PLUGINS: dict[str, Method] = {}
 _TAKES = ("theta", "points")
+
+
+def method_names() -> tuple[str, ...]:
+    """Names of every curvature method: the built-in table, then the registered plug-ins."""
+    return (*METHODS, *_PLUGINS)
 
 
 def register_method(name: str, fn: AngleMethod, *, takes: str = "theta") -> None:
@@ -726,7 +770,7 @@ def register_method(name: str, fn: AngleMethod, *, takes: str = "theta") -> None
         (:func:`station_angles`). ``takes="points"``: ``fn(s, points, **options) ->
         kappa`` with ``points`` (n, 2) the in-plane coordinates (u, v) relative to
         the clamp (u along the clamp tangent), e.g.
-        ``rodlaw.rod.filtering.curvature_by_filter``. kappa has shape (n,).
+        ``rodlaw.rod.inverse.filtering.curvature_by_filter``. kappa has shape (n,).
     takes : {"theta", "points"}
 
     After registration ``estimate(..., method=name)`` and
@@ -741,7 +785,7 @@ def register_method(name: str, fn: AngleMethod, *, takes: str = "theta") -> None
         raise ValueError(f"fn must be callable f(s, theta) -> kappa, got {fn!r}")
     if takes not in _TAKES:
         raise ValueError(f"takes must be 'theta' or 'points', got {takes!r}")
-    _PLUGINS[name] = (fn, takes)
+    _PLUGINS[name] = Method(fn, takes)
 
 
 def station_angles(ch: Chords, order: int = 5) -> np.ndarray:
@@ -762,12 +806,13 @@ def _run(ch: Chords, method: str | AngleMethod, options: dict[str, Any],
     if callable(method):
         fn, name = method, getattr(method, "__name__", "callable")
         takes = getattr(method, "takes", "theta")
-    elif isinstance(method, str) and method in METHODS:
-        return METHODS[method](ch, **options)
-    elif isinstance(method, str) and method in _PLUGINS:
-        (fn, takes), name = _PLUGINS[method], method
+    elif isinstance(method, str) and (method in METHODS or method in _PLUGINS):
+        entry, name = METHODS.get(method) or _PLUGINS[method], method
+        if entry.takes == "chords":
+            return entry.fn(ch, **options)
+        fn, takes = entry.fn, entry.takes
     else:
-        valid = sorted(METHODS) + sorted(_PLUGINS)
+        valid = sorted(method_names())
         raise ValueError(f"method must be one of {valid} or a callable f(s, theta) -> kappa, "
                          f"got {method!r}")
     if takes == "points":
@@ -806,7 +851,7 @@ def estimate(s: np.ndarray, u: np.ndarray, v: np.ndarray, method: str | AngleMet
     nonlinear = _check_int(nonlinear, "nonlinear", 0, 10)
     ch = chords(s, u, v)
     fit = _run(ch, method, options, np.column_stack([u, v]))
-    if not (isinstance(method, str) and method in METHODS):
+    if not (isinstance(method, str) and method in METHODS and METHODS[method].takes == "chords"):
         return fit
     defect = np.zeros_like(ch.angle)
     for _ in range(nonlinear):

@@ -20,7 +20,7 @@ Planar shapes (no frames needed)
     Points that leave the plane by more than ``plane_tol`` need frames.
 Section frames
     With ``frames`` (n, 3, 3) (columns a1, a2, a3) the body curvature comes from
-    the relative rotations between stations (:func:`~rodlaw.rod.curvature.frame_curvature`)
+    the relative rotations between stations (:func:`~rodlaw.rod.inverse.curvature.frame_curvature`)
     and the body moment is ``R^T q``: all three modes are returned.
 
 Moment, two routes
@@ -51,27 +51,18 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import partial
 from typing import Any
 
 import numpy as np
 
+from .._checks import vector3
 from . import curvature as cv
-from . import filtering
-from ._checks import vector3
 
 __all__ = ["InverseResult", "LawSamples", "invert_shape"]
 
 log = logging.getLogger(__name__)
 
-_REGULARIZED = ("spline", "tikhonov")
-_FILTERS = ("kalman", "gdm")  # take the noise too (fixed instead of estimated)
 _MIN_STATIONS = 5
-
-# the paper's filter-based input reconstruction, by name (rodlaw.rod.filtering)
-for _name in _FILTERS:
-    cv.register_method(_name, partial(filtering.curvature_by_filter, method=_name),
-                       takes="points")
 
 _LOAD_RTOL = 1e-8
 _SNAP = 1e-9
@@ -347,7 +338,7 @@ def invert_shape(points: Any, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
         by REML; 1e-9 .. 1e-7 on clean 31-station data, the best or near the
         best median and by far the best worst case on noisy data), ``"spline"``,
         ``"savgol"``, ``"fd"``, a name registered with
-        :func:`rodlaw.rod.curvature.register_method`, or a callable
+        :func:`rodlaw.rod.inverse.curvature.register_method`, or a callable
         ``f(s, theta, **options) -> kappa``. Not used with frames.
     moment_route : {"arm", "state"}
         ``"arm"``: ``M + (r(L) - r(s)) x F``; ``"state"``: the paper's integration
@@ -416,7 +407,8 @@ def _invert_planar(p: np.ndarray, s: np.ndarray, s_source: str, f: np.ndarray, m
     e = np.array([0.0, ca, sa])
     nrm = np.array([0.0, -sa, ca])
     u, v = p[:, 0], p @ e
-    if noise is not None and isinstance(method, str) and method in _REGULARIZED + _FILTERS:
+    if (noise is not None and isinstance(method, str) and method in cv.METHODS
+            and cv.METHODS[method].noise):
         options = {"noise": noise, **options}
     fit = cv.estimate(s, u, v, method, nonlinear=nonlinear, **options)
     if moment_route == "arm":

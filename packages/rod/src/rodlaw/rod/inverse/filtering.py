@@ -77,7 +77,7 @@ from typing import Any
 
 import numpy as np
 
-from .planar import RodWarning
+from .._checks import RodWarning
 
 __all__ = [
     "FilterResult",

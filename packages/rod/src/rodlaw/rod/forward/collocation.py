@@ -36,9 +36,9 @@ import scipy.linalg as sla
 from numpy.polynomial import chebyshev as C
 from scipy.fft import dct
 
-from ._checks import check_scales, vector3
-from .fastlaw import probing
-from .laws import Law
+from .._checks import check_scales, vector3
+from ..fastlaw import probing
+from ..laws import Law
 from .planar import PlanarSolution, RodWarning
 
 __all__ = ["CollocationError", "solve_collocation"]

@@ -10,11 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from ._checks import SCALE_RANGE, check_scales, vector3
+from .._checks import SCALE_RANGE, check_scales, vector3
+from ..fastlaw import probing
+from ..laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
 from .collocation import CollocationError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
-from .fastlaw import probing
-from .laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
 from .planar import PlanarSolution, ShootingError, solve_planar
 
 __all__ = ["Rod", "RodSolution", "planar_model", "solve_forward"]
@@ -223,8 +223,8 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
         or stiffness outside [1e-100, 1e100] or a load whose dimensionless size
         (``|F| L^2 / EI``, ``|M| L / EI``) exceeds 1e12.
     RuntimeError
-        No equilibrium found (:class:`~rodlaw.rod.planar.ShootingError`,
-        :class:`~rodlaw.rod.collocation.CollocationError`, or the 3-D shooting's
+        No equilibrium found (:class:`~rodlaw.rod.forward.planar.ShootingError`,
+        :class:`~rodlaw.rod.forward.collocation.CollocationError`, or the 3-D shooting's
         RuntimeError); the message says what to change.
     """
     f = vector3(force, "force")
@@ -279,8 +279,10 @@ def _forward(rod: Rod, f: np.ndarray, m: np.ndarray, follower: bool, method: str
     if (method == "auto" and closed and unique) or (method == "elastica" and closed):
         sol = _planar_elastica(base, L, f2, s)
     if sol is None and method == "elastica":
-        raise ValueError("method='elastica' needs a linear law, a dead tip force without tip "
-                         "moment, in a principal plane, on the fundamental branch (alpha <= 100)")
+        raise ValueError("method='elastica' (the closed form) needs a linear law and a dead "
+                         "tip force without tip moment, in a principal plane, on the "
+                         "fundamental branch (alpha = |F| L^2 / EI <= 100); for other loads "
+                         "use method='auto' or method='shooting'")
     if sol is None and method == "auto":
         try:
             law.curvature(np.zeros(1))

@@ -16,7 +16,7 @@ With ``Q' = Q hat(omega)``, ``omega = R0 kappa = (kappa3, kappa1, kappa2)``,
 ``Q`` is carried as a quaternion (its rotation matrix is formed with
 ``2 / |p|^2`` so it is orthonormal whatever the norm drift; output frames are
 built from the normalised quaternion). The equations are integrated in
-``t = L - s`` from the free end (as :mod:`rodlaw.rod.planar` does) with an
+``t = L - s`` from the free end (as :mod:`rodlaw.rod.forward.planar` does) with an
 adaptive, error-controlled explicit Runge-Kutta method of scipy (DOP853 for
 smooth laws, RK45 for tabulated ones, see ``method``), with dense output.
 
@@ -43,7 +43,7 @@ Loads
   branch). The residual clamp rotation is reported; failure raises
   :class:`RuntimeError`, and a proportional load path with a limit point
   (snap-through) falls back to Newton from the guess with a
-  :class:`~rodlaw.rod.planar.RodWarning`.
+  :class:`~rodlaw.rod.forward.planar.RodWarning`.
 
 For dead loads without a tip moment (conservative loading) the stability of
 the returned equilibrium is assessed by the conjugate-point test: the 3 x 3
@@ -77,10 +77,9 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ._checks import check_scales, vector3
-from .fastlaw import probing, scalar_inverse
-from .laws import Law, check_law
-from .planar import RodWarning
+from .._checks import RodWarning, check_scales, vector3
+from ..fastlaw import probing, scalar_inverse
+from ..laws import Law, check_law
 
 __all__ = ["REST_FRAME", "SpatialSolution", "solve_spatial"]
 

@@ -41,17 +41,13 @@ from typing import Any
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint
 
-from ._checks import check_scales, vector3
-from .fastlaw import probing, scalar_inverse
-from .laws import Law
+from .._checks import RodWarning, check_scales, vector3
+from ..fastlaw import probing, scalar_inverse
+from ..laws import Law
 
 __all__ = ["PlanarSolution", "RodWarning", "ShootingError", "solve_planar"]
 
 log = logging.getLogger(__name__)
-
-
-class RodWarning(UserWarning):
-    """A warning that rodlaw.rod raises on purpose."""
 
 
 class ShootingError(RuntimeError):
