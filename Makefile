@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 UV     := $(VENV)/bin/uv
-PACKAGES := lattice rod estimators viz study
+PACKAGES := lattice rod estimators viz study bench
 
 .PHONY: run test env peers lint suite isolated bench clean
 
@@ -37,12 +37,12 @@ suite: env
 isolated: env
 	$(PY) scripts/check_isolated.py $(PACKAGES)
 
-# rodlaw bench: every family with the peers, into bench-out/ (about 10 minutes on 2 cores);
-# the renders and the cold start of rodlaw study have their own scripts.
+# rodlaw bench (rodlaw-bench): every family with the peers, into bench-out/ (about 10 minutes
+# on 2 cores); the renders and the cold start of rodlaw study have their own modules.
 bench: env peers
 	$(VENV)/bin/rodlaw bench all --out bench-out
-	$(PY) benchmarks/bench_viz.py
-	$(PY) benchmarks/bench_study.py
+	$(PY) -m rodlaw.bench.renders
+	$(PY) -m rodlaw.bench.startup
 
 clean:
 	rm -rf $(VENV) .cache

@@ -87,4 +87,4 @@ def main(names: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:] or ["lattice", "rod", "estimators", "viz", "study"]))
+    sys.exit(main(sys.argv[1:] or ["lattice", "rod", "estimators", "viz", "study", "bench"]))

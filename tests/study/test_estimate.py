@@ -91,16 +91,16 @@ def test_recovers_the_stiffness_from_every_format(tmp_path: Path, sol: RodSoluti
     if kind == "csv-header":
         path, s_source = write_csv(tmp_path / "shape.csv", sol, header=True), "given"
     elif kind == "csv-plain":
-        path, s_source = write_csv(tmp_path / "shape.csv", sol, header=False), "chord"
+        path, s_source = write_csv(tmp_path / "shape.csv", sol, header=False), "arc"
     elif kind == "npz-points":
         path, s_source = tmp_path / "shape.npz", "given"
         np.savez(path, points=sol.positions, s=sol.s)
     elif kind == "npz-xyz":
-        path, s_source = tmp_path / "shape.npz", "chord"
+        path, s_source = tmp_path / "shape.npz", "arc"
         np.savez(path, x=sol.positions[:, 0], y=sol.positions[:, 1], z=sol.positions[:, 2])
     elif kind == "vtu-no-s":
         path = write_polyline_without_s(tmp_path / "shape.vtu", sol.positions)
-        s_source = "chord"
+        s_source = "arc"
     else:
         path, s_source = write_vtk(tmp_path / f"shape.{kind}", sol), "given"
     obj = run_json("--shape", str(path), "--force", "0,0.004,0")
@@ -111,6 +111,10 @@ def test_recovers_the_stiffness_from_every_format(tmp_path: Path, sol: RodSoluti
         assert key in obj["parameters"]
     assert obj["n_stations"] == N and obj["model"] == "planar-xy"
     assert obj["s_source"] == s_source
+    if s_source == "arc":  # no s: the chord length corrected by the curvature, near L
+        chord = float(np.sum(np.linalg.norm(np.diff(sol.positions, axis=0), axis=1)))
+        assert abs(obj["length"] - L) < 0.1 * (L - chord)
+        assert any("chord length corrected" in n for n in obj["notes"])
     assert obj["frame"]["rotated"] is False  # already in the clamp frame: left as measured
     assert relative_error(obj) < RTOL
     # the law of a linear rod is a straight line: the residual is tiny against q ~ 0.09
@@ -154,7 +158,7 @@ def test_legacy_polydata_vtk_goes_through_vtk_readers_and_stdout_stays_clean(
     capfd.readouterr()
     obj = run_json("--shape", str(path), "--force", "0,0.004,0")
     assert capfd.readouterr().out == ""  # nothing but the JSON (in `out`) reaches stdout
-    assert obj["s_source"] == "chord" and obj["n_stations"] == N
+    assert obj["s_source"] == "arc" and obj["n_stations"] == N
     assert relative_error(obj) < RTOL
 
 

@@ -7,58 +7,69 @@ cross-validation grouped by load case and the one-standard-error rule, a confide
 third-party distributions add more through the entry-point group ``rodlaw.estimators`` and the
 ``rodlaw_register_estimators(register)`` hook. Plugins load once, on first use of
 :func:`available` or :func:`create`, never at import.
+
+:func:`fit_named` and :func:`select` are the one fit-and-select service every command uses
+(:mod:`rodlaw.estimators.service`: the defaults and the selection rules).
+
+Nothing heavy is imported with the package: each name loads its module on first use, so
+importing the registry does not load scikit-learn.
 """
 
-from .base import from_samples
-from .hookspecs import hookimpl, hookspec
-from .law import FittedLaw
-from .output_error import OddPolynomialLaw, OutputErrorFit, fit_output_error
-from .polynomial import PolynomialEstimator
-from .registry import (
-    ENTRY_POINT_GROUP,
-    DuplicateEstimatorError,
-    EstimatorInfo,
-    PluginFailure,
-    PluginLoadError,
-    PluginWarning,
-    UnknownEstimatorError,
-    available,
-    create,
-    load_plugins,
-    plugin_errors,
-    register_plugin,
-)
-from .ridge import RidgeEstimator
-from .sinusoidal import SinusoidalEstimator
-from .spline import SplineEstimator
-from .warnings import EstimatorWarning, ExtrapolationError, ExtrapolationWarning, NotMonotoneWarning
+from __future__ import annotations
 
-__all__ = [
-    "ENTRY_POINT_GROUP",
-    "DuplicateEstimatorError",
-    "EstimatorInfo",
-    "EstimatorWarning",
-    "ExtrapolationError",
-    "ExtrapolationWarning",
-    "FittedLaw",
-    "NotMonotoneWarning",
-    "OddPolynomialLaw",
-    "OutputErrorFit",
-    "PluginFailure",
-    "PluginLoadError",
-    "PluginWarning",
-    "PolynomialEstimator",
-    "RidgeEstimator",
-    "SinusoidalEstimator",
-    "SplineEstimator",
-    "UnknownEstimatorError",
-    "available",
-    "create",
-    "fit_output_error",
-    "from_samples",
-    "hookimpl",
-    "hookspec",
-    "load_plugins",
-    "plugin_errors",
-    "register_plugin",
-]
+import importlib
+from typing import Any
+
+_LAZY = {
+    "from_samples": "base",
+    "hookimpl": "hookspecs",
+    "hookspec": "hookspecs",
+    "FittedLaw": "law",
+    "OddPolynomialLaw": "output_error",
+    "OutputErrorFit": "output_error",
+    "fit_output_error": "output_error",
+    "PolynomialEstimator": "polynomial",
+    "ENTRY_POINT_GROUP": "registry",
+    "DuplicateEstimatorError": "registry",
+    "EstimatorInfo": "registry",
+    "PluginFailure": "registry",
+    "PluginLoadError": "registry",
+    "PluginWarning": "registry",
+    "UnknownEstimatorError": "registry",
+    "available": "registry",
+    "create": "registry",
+    "load_plugins": "registry",
+    "plugin_errors": "registry",
+    "register_plugin": "registry",
+    "RidgeEstimator": "ridge",
+    "SinusoidalEstimator": "sinusoidal",
+    "SplineEstimator": "spline",
+    "EstimatorWarning": "warnings",
+    "ExtrapolationError": "warnings",
+    "ExtrapolationWarning": "warnings",
+    "NotMonotoneWarning": "warnings",
+    "DEFAULT_CANDIDATES": "service",
+    "DEFAULT_ODD": "service",
+    "DEFAULT_RULE": "service",
+    "RULES": "service",
+    "FitReport": "service",
+    "fit_named": "service",
+    "law_check": "service",
+    "select": "service",
+    "stiffness_at_zero": "service",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        module = importlib.import_module(f".{_LAZY[name]}", __name__)
+        value = getattr(module, name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'rodlaw.estimators' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -274,7 +274,8 @@ def _tip_stiffness(shapes: list[_Shape]) -> float:
     return num / den
 
 
-def sample_fit(shapes: list[_Shape], n_params: int) -> np.ndarray:
+def sample_fit(shapes: list[_Shape], n_params: int, samples: Sequence[Any] | None = None
+               ) -> np.ndarray:
     """Starting parameters from the samples: ``invert_shape`` + odd-polynomial least squares.
 
     Parameters
@@ -282,6 +283,8 @@ def sample_fit(shapes: list[_Shape], n_params: int) -> np.ndarray:
     shapes : list of _Shape
     n_params : int
         1 (EI), 2 (EI, c3), 3 (EI, c3, c5).
+    samples : sequence of LawSamples, optional
+        The shapes' samples, already inverted (default: ``invert_shape`` of each shape).
 
     Returns
     -------
@@ -290,13 +293,15 @@ def sample_fit(shapes: list[_Shape], n_params: int) -> np.ndarray:
         cannot be inverted (non-planar without frames).
     """
     try:
-        ks, qs, ws = [], [], []
-        for sh in shapes:
-            inv = invert_shape(sh.points, sh.force, sh.moment, s=sh.s)
-            assert inv.planar is not None
-            ks.append(inv.planar.kappa)
-            qs.append(inv.planar.moment)
-            ws.append(inv.planar.weight)
+        if samples is None:
+            samples = []
+            for sh in shapes:
+                inv = invert_shape(sh.points, sh.force, sh.moment, s=sh.s)
+                assert inv.planar is not None
+                samples.append(inv.planar)
+        ks = [np.asarray(x.kappa, dtype=float) for x in samples]
+        qs = [np.asarray(x.moment, dtype=float) for x in samples]
+        ws = [np.asarray(x.weight, dtype=float) for x in samples]
     except ValueError as exc:
         log.info("output error: sample-based start not available (%s); tip deflection", exc)
         return np.concatenate([[_tip_stiffness(shapes)], np.zeros(n_params - 1)])
@@ -315,7 +320,8 @@ def sample_fit(shapes: list[_Shape], n_params: int) -> np.ndarray:
 def fit_output_error(family: str | Callable[[np.ndarray], Law], shapes: Sequence[Any],
                      loads: Sequence[Any], *, x0: Any = None, stations: Any = None,
                      rtol: float = 1e-8, max_nfev: int = 200, bounds: Any = None,
-                     torsion: Law | None = None) -> OutputErrorFit:
+                     torsion: Law | None = None, samples: Sequence[Any] | None = None
+                     ) -> OutputErrorFit:
     """Fit a law's parameters by minimising the centerline misfit through the forward solver.
 
     Parameters
@@ -347,6 +353,10 @@ def fit_output_error(family: str | Callable[[np.ndarray], Law], shapes: Sequence
     torsion : Law, optional
         Torsion law of the rod for 3-D shapes; default ``LinearLaw`` with the
         fitted stiffness at zero. (Planar shapes do not use it.)
+    samples : sequence of LawSamples, optional
+        The shapes' moment-curvature samples where the caller has inverted them
+        already (one per shape): the default start is fitted to them instead of
+        inverting every shape again.
 
     Returns
     -------
@@ -376,7 +386,10 @@ def fit_output_error(family: str | Callable[[np.ndarray], Law], shapes: Sequence
                              f"[0, {n_min - 1}], got {stations!r}")
     if x0 is None:
         assert n_params is not None
-        start = sample_fit(data, n_params)
+        if samples is not None and len(samples) != len(data):
+            raise ValueError(f"samples must hold one LawSamples per shape ({len(data)}), got "
+                             f"{len(samples)}")
+        start = sample_fit(data, n_params, samples)
     else:
         start = np.asarray(x0, dtype=float).ravel()
         if start.size == 0 or not np.all(np.isfinite(start)):

@@ -50,6 +50,8 @@ _NUMBER_LIST = re.compile(r"^-?[0-9.]")
 #: Largest magnitude of a number typed on the command line, and smallest positive one: beyond
 #: them squares and products of the solvers overflow or underflow in double precision.
 _LARGEST, _SMALLEST = 1e100, 1e-100
+#: The tightest relative tolerance typed: a few units of double precision's round-off.
+_TIGHTEST = 1e-15
 
 
 class BadInput(Exception):
@@ -132,10 +134,11 @@ def _vector(name: str) -> Callable[[str], list[float]]:
         if len(values) != 3 or not all(math.isfinite(v) for v in values):
             raise argparse.ArgumentTypeError(
                 f"{name} must be three finite numbers x,y,z (e.g. 0,0.004,0), got {text!r}")
-        if any(abs(v) > _LARGEST for v in values):
+        if any(abs(v) > _LARGEST or 0 < abs(v) < _SMALLEST for v in values):
             raise argparse.ArgumentTypeError(
-                f"{name} must be three numbers of magnitude <= {_LARGEST:.0e} (beyond it the "
-                f"solvers' products overflow; rescale the units), got {text!r}")
+                f"{name} must be three numbers, each 0 or of magnitude in [{_SMALLEST:.0e}, "
+                f"{_LARGEST:.0e}] (beyond them the solvers' products overflow or underflow; "
+                f"rescale the units), got {text!r}")
         return values
     return parse
 
@@ -186,9 +189,11 @@ def _fraction(name: str) -> Callable[[str], float]:
         except ValueError:
             raise argparse.ArgumentTypeError(
                 f"{name} must be a number in (0, 1), got {text!r}") from None
-        if not (math.isfinite(value) and 0 < value < 1):
+        if not (math.isfinite(value) and _TIGHTEST <= value < 1):
             raise argparse.ArgumentTypeError(
-                f"{name} must be a relative tolerance in (0, 1), e.g. 1e-10, got {text!r}")
+                f"{name} must be a relative tolerance in [{_TIGHTEST:g}, 1), e.g. 1e-10 "
+                f"(below {_TIGHTEST:g} it asks for more than double precision holds), "
+                f"got {text!r}")
         return value
     return parse
 
@@ -457,11 +462,13 @@ if it differs from +x by more than --tangent-tol and the estimate's own uncertai
 
 Files: CSV (.csv/.txt/.dat) with 3 columns x,y,z, or a header naming x,y,z and optionally s;
 NPZ with an array 'points' (n,3) or arrays 'x','y','z', optionally 's'; a VTK polyline
-(.vtu/.vtk/.vtp), point data 's' used if present. Without s the chord length is used. At
-least 5 stations, clamp first, in order. The shape and loads must be planar.
+(.vtu/.vtk/.vtp), point data 's' used if present. Without s the arc length is estimated
+(the chord lengths corrected by the curvature). At least 5 stations, clamp first, in order.
+The shape and loads must be planar. A study's shape-calibration-<i>.csv reads as is.
 
---estimator auto (the default) fits every built-in estimator and keeps the one with the
-fewest coefficients whose cross-validation error is within one standard error of the best.
+--estimator auto (the default) fits every built-in estimator and selects one exactly as
+`rodlaw study` does (rodlaw.estimators.select, its default rule: the smallest
+cross-validation error of the estimators not excluded); the result names the rule.
 With --out DIR: law.png, samples.csv and result.json, written whole or not at all."""
 
 
@@ -539,10 +546,12 @@ def _run_estimate(args: argparse.Namespace, out: _Sink) -> int:
     par = res["parameters"]
     lines = [
         f"shape        {res['shape']} ({res['n_stations']} stations, L = {res['length']:.6g}, "
-        f"s {'from the file' if res['s_source'] == 'given' else 'by chord length'}, "
+        f"s {'from the file' if res['s_source'] == 'given' else 'by arc length from the chords'}"
+        ", "
         f"model {res['model']})",
         f"frame        {res['notes'][0].removeprefix('clamp frame: ')}",
-        f"estimator    {res['estimator']} ({res['selection']})",
+        f"estimator    {res['estimator']} (by {res['selection']}; candidates "
+        f"{', '.join(c['estimator'] for c in res['selected']['candidates'])})",
         f"law          stiffness at zero {_nan_if_none(res['stiffness_at_zero']):.8g}, law RMS "
         f"residual {_nan_if_none(res['law_rms_residual']):.3g} "
         f"({100 * _nan_if_none(res['law_relative_residual']):.3g}% of the largest moment)",
@@ -729,7 +738,8 @@ def _pct_signed(value: float | None) -> str:
 def _selected(sel: dict[str, Any] | None) -> str:
     if not sel or not sel.get("estimator"):
         return "none (every estimator was excluded; see the report)"
-    return f"{sel['estimator']} ({_short_basis(str(sel.get('chosen') or ''))})"
+    by = f", by {sel['by']}" if sel.get("by") else ""
+    return f"{sel['estimator']} ({_short_basis(str(sel.get('chosen') or ''))}){by}"
 
 
 def _run_study(args: argparse.Namespace, out: _Sink) -> int:
@@ -775,106 +785,68 @@ def _run_study(args: argparse.Namespace, out: _Sink) -> int:
 
 
 # ---------------------------------------------------------------------- bench
-_BENCH_NAMES = ("lattice", "rod", "inverse", "estimators", "study", "stability", "all")
+#: ``rodlaw bench`` lives in the rodlaw-bench distribution (rodlaw-study does not depend on it):
+#: the command module is the entry point ``bench`` of this group (see rodlaw.bench.cli).
+_COMMANDS_GROUP = "rodlaw.commands"
+_BENCH_MISSING = ("rodlaw bench needs the rodlaw-bench package: pip install rodlaw-bench "
+                  "(in the rodlaw repository: uv pip install -e packages/bench)")
+
+
+def _bench_command() -> Any:
+    """The ``bench`` command module registered by rodlaw-bench, or None if it is not installed."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=_COMMANDS_GROUP, name="bench"):
+        try:
+            return ep.load()
+        except ImportError as exc:  # installed but broken: as if missing, with the cause
+            log.debug("entry point %s = %s does not load: %s", ep.name, ep.value, exc)
+            raise BadInput(f"{_BENCH_MISSING}; the installed one does not import ({exc})",
+                           "COMMAND") from None
+    return None
+
+
+class _BenchParser(_Parser):
+    """The ``bench`` sub-parser: takes its arguments from rodlaw-bench when first used.
+
+    The entry point is looked up only when ``rodlaw bench`` is typed, so that the other
+    commands do not pay for it; without rodlaw-bench the command is a one-line exit 1.
+    """
+
+    _command: Any = None
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        if self._command is None:
+            command = _bench_command()
+            if command is None:
+                raise BadInput(_BENCH_MISSING, "COMMAND")
+            command.add_arguments(self)
+            self.description = command.DESCRIPTION
+            self.set_defaults(run=_run_bench, bench_command=command)
+            self._command = command
+        return super().parse_known_args(args, namespace)
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "bench", help="speed against accuracy: sweep every method's accuracy knobs",
-        description="Sweep each method's accuracy knobs and measure wall time (median of "
-                    "repeats, min-max spread) against error (a closed form where one exists, "
-                    "else a converged run at the tightest settings); run the peers "
-                    "(OpenSeesPy, PyElastica) on the same problems where installed "
-                    "(rodlaw-study[peers]). Writes bench.csv, one time-against-error chart "
-                    "per family (log-log, Pareto front marked), scaling.png and summary.md "
-                    "(the fastest point within each error budget) into --out DIR. The sweeps "
-                    "run as Dask tasks: locally by default, on a dask.distributed cluster "
-                    "with --scheduler. --quick (under a minute) is compared with the baseline "
-                    "shipped with rodlaw: accuracy changes are checked, time changes are "
-                    "advisory.")
-    p.add_argument("names", nargs="*", default=["all"], metavar="BENCH",
-                   help=f"what to run: {', '.join(_BENCH_NAMES)} (default all)")
-    p.add_argument("--out", metavar="DIR", default="bench-out",
-                   help="output folder (default bench-out)")
-    p.add_argument("--quick", action="store_true",
-                   help="the short sweeps (under a minute for all; what the tests run)")
-    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="a dask.distributed scheduler address, e.g. tcp://10.0.0.5:8786 "
-                        "(default: run on this machine)")
-    p.add_argument("--workers", type=_int_at_least("--workers", 1), default=1,
-                   help="local worker processes without --scheduler (default 1: timings "
-                        "do not compete for the cores)")
-    p.add_argument("--blas-threads", type=_int_at_least("--blas-threads", 0), default=1,
-                   help="BLAS threads per task (default 1: reproducible timings on a shared "
-                        "machine; 0: as the environment sets them)")
-    p.add_argument("--baseline", metavar="CSV", default=None,
-                   help="compare with this bench.csv (default with --quick: the baseline "
-                        "shipped with rodlaw; 'none' to skip)")
-    p.add_argument("--check", action="store_true",
-                   help="exit with code 3 if an accuracy is worse than the baseline's")
-    p.set_defaults(run=_run_bench)
+    saved = sub._parser_class  # type: ignore[attr-defined]
+    sub._parser_class = _BenchParser  # type: ignore[attr-defined]
+    try:
+        sub.add_parser("bench", help="speed against accuracy: sweep every method's accuracy "
+                                     "knobs (needs rodlaw-bench)")
+    finally:
+        sub._parser_class = saved  # type: ignore[attr-defined]
 
 
 def _run_bench(args: argparse.Namespace, out: _Sink) -> int:
-    from pathlib import Path
-
-    from .bench import default_baseline, run_bench
-
-    bad = [n for n in args.names if n not in _BENCH_NAMES]
-    if bad:
-        raise BadInput(f"unknown bench {', '.join(map(repr, bad))}; choose from "
-                       f"{', '.join(_BENCH_NAMES)}")
-    baseline: Path | None
-    if args.baseline is None:
-        baseline = default_baseline() if args.quick else None
-    elif args.baseline.lower() == "none":
-        baseline = None
-    else:
-        baseline = Path(args.baseline)
-        if not baseline.is_file():
-            raise BadInput(f"--baseline {args.baseline!r}: no such file")
-    if baseline is not None and not baseline.is_file():
-        log.warning("no baseline at %s: nothing to compare with", baseline)
-        baseline = None
-
-    def progress(message: str) -> None:
-        print(message, file=sys.stderr, flush=True)
-
-    result = run_bench(args.names, out=args.out, quick=args.quick, scheduler=args.scheduler,
-                       workers=args.workers, baseline=baseline, progress=progress,
-                       threads=args.blas_threads or None)
-    counts: dict[str, int] = {}
-    for r in result.rows:
-        counts[str(r.get("status"))] = counts.get(str(r.get("status")), 0) + 1
-    lines = [f"rows         {len(result.rows)} ("
-             + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())) + ")",
-             f"seconds      {result.seconds:.1f}",
-             f"csv          {result.csv}",
-             f"charts       {', '.join(str(p) for p in result.charts)}",
-             f"summary      {result.summary}"]
-    c = result.comparison
-    if c is not None:
-        from .bench.report import comparison_text
-
-        lines += ["", f"against the baseline {baseline}:", comparison_text(c)]
-    doc = {"rows": result.rows, "csv": str(result.csv), "summary": str(result.summary),
-           "charts": [str(p) for p in result.charts], "seconds": result.seconds,
-           "comparison": c}
+    code, doc, lines = args.bench_command.run(args)
     _emit(doc, args.json, out, lines)
-    failed = counts.get("failed", 0)
-    if failed:
-        print(f"warning: {failed} bench task(s) failed (see {result.summary})",
-              file=sys.stderr)
-    if args.check and c is not None and c["worse"]:
-        print(f"error: {len(c['worse'])} accuracy figure(s) worse than the baseline",
-              file=sys.stderr)
-        return EXIT_WORSE
-    return EXIT_OK
+    return int(code)
 
 
 # ---------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="rodlaw", description=__doc__.split("\n\n")[0] if __doc__ else None)
+    parser = _Parser(prog="rodlaw", description=__doc__.split("\n\n")[0] if __doc__ else None,
+                     allow_abbrev=False)
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     parser.add_argument("--json", action="store_true", dest="json_first",
                         help="print exactly one JSON object on stdout (also after a command)")
@@ -889,7 +861,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands: dict[str, argparse.ArgumentParser] = {}
 
     def add_parser(name: str, **kw: Any) -> argparse.ArgumentParser:
-        commands[name] = orig(name, parents=[common], **kw)
+        # no abbreviations: '--js' must not pass for '--json' (which is detected exactly)
+        commands[name] = orig(name, parents=[common], allow_abbrev=False, **kw)
         return commands[name]
 
     sub.add_parser = add_parser  # type: ignore[method-assign]
@@ -1168,6 +1141,9 @@ def _write(stdout: TextIO, text: str) -> bool:
 
     Returns False (after one line on stderr) if the result could not be written.
     """
+    if stdout is None:  # started with stdout closed (`>&-`): nowhere to write
+        print("error: stdout is closed: the result cannot be written", file=sys.stderr)
+        return False
     try:
         stdout.write(text)
         stdout.flush()

@@ -32,8 +32,11 @@ File formats (:func:`read_shape`)
         VTK's own readers (pyvista) for what meshio cannot read (legacy POLYDATA, polyline
         cells); ``.vtp`` with pyvista.
     The arc length ``s``, when given, is measured from the first station (an offset is
-    removed); without it the cumulative chord length is used (slightly short for a curved
-    shape: see :mod:`rodlaw.rod.inverse`).
+    removed); without it the arc length is estimated: the shape is inverted once with the
+    cumulative chord length, each chord is then taken as a circular arc of the curvature
+    found (:func:`arc_length`), and the shape is inverted again with that arc length
+    (``s_source`` ``"arc"``; the chord length alone is short by about
+    ``sum kappa^2 h^3 / 24``).
 
 Checks (a ``ValueError`` naming the file and the problem)
     Unreadable or empty files, wrong or missing columns, non-numeric values, NaN or
@@ -72,16 +75,20 @@ The clamp frame (decided: transform, do not refuse)
     uncertainty above 1e-3 rad is reported in the notes. An explicit ``tangent`` (the clamp
     tangent in the file's frame) is always used; ``tangent=(1, 0, 0)`` keeps the orientation.
 
-The estimator (decided: the best built-in by cross-validation)
-    ``estimator=None`` ("auto", the default) fits every built-in estimator ("polynomial",
-    "ridge", "sinusoidal", "spline"; plugins only by name), each choosing its own complexity
-    by cross-validation over contiguous blocks of stations (one load case), and keeps the
-    one with the fewest coefficients among those whose CV error at their chosen complexity
-    is within one standard error of the best (the one-standard-error rule across
-    estimators; ties by the CV error). Every candidate's numbers are reported under
-    ``candidates``. A name picks that estimator of :func:`rodlaw.estimators.create`
-    (built-in or plugin; an unknown name raises the registry's error, which lists the
-    available ones).
+The estimator (decided: the study's service, the study's rule)
+    ``estimator=None`` ("auto", the default) fits every built-in estimator
+    (:data:`rodlaw.estimators.DEFAULT_CANDIDATES`: "sinusoidal", "polynomial", "spline",
+    "ridge"; plugins only by name) through :func:`rodlaw.estimators.fit_named` with its shared
+    defaults (odd laws, :data:`rodlaw.estimators.DEFAULT_ODD`), each choosing its own
+    complexity by cross-validation over contiguous blocks of stations (one load case), and
+    selects one with :func:`rodlaw.estimators.select` and its default rule
+    (:data:`rodlaw.estimators.DEFAULT_RULE`), exactly as ``rodlaw study`` does: the same
+    samples give the same law from both commands. A candidate whose stiffness at zero is not
+    positive or whose law is not monotone on its fitted range (unless the samples show the
+    kink) is excluded while another one is fine. ``selected`` holds the rule (``by``) and
+    every candidate with its score and why it was excluded; every candidate's numbers are
+    under ``candidates``. A name picks that estimator (built-in or plugin; an unknown name
+    raises the registry's error, which lists the available ones).
 
 Checks of the answer (decided: fail on a sign error, warn on a poor fit)
     A law must explain the samples it came from, with a positive stiffness:
@@ -151,11 +158,13 @@ from ._output import check_output, json_ready, json_text
 __all__ = [
     "MAX_MAGNITUDE",
     "MIN_STATIONS",
+    "NARROW_RANGE",
     "OUTPUT_FILES",
     "POOR_FIT",
     "ZERO_OFFSET",
     "ClampFrame",
     "PoorFitWarning",
+    "arc_length",
     "clamp_frame",
     "estimate_law",
     "read_shape",
@@ -325,9 +334,16 @@ def _csv_header(fields: list[str], where: str, line: int) -> list[str]:
 def _read_npz(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     where = str(path)
     try:
-        with np.load(path, allow_pickle=False) as npz:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as npz:  # fh closed
             arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+    except ValueError as exc:
+        # numpy's messages for pickled content suggest loading it unsafely: never pass that on
+        why = ("numpy reads it as pickled Python objects, which rodlaw never loads"
+               if "pickle" in str(exc).lower() else "not numpy's .npz format")
+        raise ValueError(f"{where}: not a readable .npz file ({why}); save the centerline "
+                         "with numpy.savez as an array named points, of shape (n, 3) and "
+                         "dtype float") from None
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
         raise ValueError(f"{where}: not a readable .npz file ({exc})") from None
     found = ", ".join(sorted(arrays)) or "none"
     has_points = "points" in arrays
@@ -740,71 +756,36 @@ def clamp_frame(points: Any, *, tangent: Any = None, tangent_tol: float = 1e-4) 
 
 
 # ============================================================================ estimating
-def _stiffness_at_zero(est: Any) -> float:
-    zero = np.zeros(1)
-    if callable(getattr(est, "derivative", None)):
-        return float(np.asarray(est.derivative(zero)).reshape(-1)[0])
-    h = 1e-6 * max(float(np.ptp(getattr(est, "domain_", (-1.0, 1.0)))), 1e-12)
-    q = np.asarray(est.predict(np.array([-h, h])), dtype=float)
-    return float((q[1] - q[0]) / (2 * h))
-
-
-def _slopes(est: Any, kappa: np.ndarray) -> np.ndarray:
-    """dQ/dkappa of a fitted estimator on a grid over the fitted curvature range."""
-    grid = np.linspace(float(kappa.min()), float(kappa.max()), 201)
-    if callable(getattr(est, "derivative", None)):
-        return np.asarray(est.derivative(grid), dtype=float).reshape(-1)
-    return np.gradient(np.asarray(est.predict(grid), dtype=float).reshape(-1), grid)
-
-
-def _cv_of(est: Any) -> tuple[float, float]:
-    """Mean CV error and its standard error at the chosen complexity (NaN if unknown)."""
-    res = getattr(est, "cv_results_", None)
-    try:
-        chosen = int(np.flatnonzero(np.asarray(res["chosen"]))[0])  # type: ignore[index]
-        mean = float(np.asarray(res["mean_cv_error"])[chosen])  # type: ignore[index]
-        se = float(np.asarray(res["std_error"])[chosen])  # type: ignore[index]
-    except (TypeError, KeyError, IndexError, ValueError):
-        return float("nan"), float("nan")
-    return mean, se
-
-
-def _n_coef(est: Any) -> int:
-    n = getattr(est, "n_parameters_", None)
-    if n is None:
-        n = np.size(getattr(est, "coef_", ()))
-    return int(n)
-
-
 def _relative(residual: float, y: np.ndarray) -> float:
     scale = float(np.max(np.abs(y)))
     return residual / scale if scale > 0 else 0.0
 
 
-def _summary(name: str, est: Any, X: np.ndarray, y: np.ndarray, w: np.ndarray,
-             source: str) -> dict[str, Any]:
+def _summary(rep: Any, X: np.ndarray, y: np.ndarray, source: str, excluded: list[str],
+             check: dict[str, Any]) -> dict[str, Any]:
+    """A candidate's numbers (a :class:`rodlaw.estimators.FitReport` and its law check)."""
+    est = rep.estimator
     r = y - np.asarray(est.predict(X), dtype=float)
-    mean, se = _cv_of(est)
     coef = getattr(est, "coef_", None)
     settings = {k: v for k, v in est.get_params().items()
                 if v is None or isinstance(v, bool | int | float | str)} if hasattr(
                     est, "get_params") else {}
-    rms = float(np.sqrt(np.sum(w * r * r) / np.sum(w)))
-    kappa = X if X.ndim == 1 else X[:, 0]
-    slopes = _slopes(est, kappa)
     return {
-        "estimator": name, "source": source,
-        "stiffness_at_zero": _stiffness_at_zero(est),
-        "law_rms_residual": rms,
-        "law_relative_residual": _relative(rms, y),
+        "estimator": rep.name, "source": source,
+        "stiffness_at_zero": rep.stiffness_at_zero,
+        "law_rms_residual": rep.law_rms_residual,
+        "law_relative_residual": _relative(rep.law_rms_residual, y),
         "law_max_residual": float(np.max(np.abs(r))),
-        "monotone": bool(np.all(slopes > 0)),
+        "monotone": bool(check["monotone"] or check["kink_in_data"]),
+        "law_check": check,
+        "excluded": "; ".join(excluded) or None,
         "parameters": {
-            "complexity": getattr(est, "complexity_", None),
-            "chosen": getattr(est, "selection_", None) or "fixed by the estimator",
+            "complexity": rep.complexity,
+            "chosen": rep.chosen,
             "coefficients": None if coef is None else np.asarray(coef, dtype=float).tolist(),
-            "n_coefficients": _n_coef(est),
-            "cv_error": mean, "cv_std_error": se,
+            "n_coefficients": rep.n_coefficients,
+            "cv_error": rep.cv_error, "cv_std_error": rep.cv_std_error,
+            "options": rep.options,
             "settings": settings,
         },
     }
@@ -822,48 +803,66 @@ def _defects(c: dict[str, Any]) -> list[str]:
     return out
 
 
-def _pick(fits: dict[str, dict[str, Any]]) -> tuple[str, str]:
-    """The auto choice: fewest coefficients within one SE of the best CV error.
+def _fit_one(name: str, samples: Any) -> tuple[Any, list[str], dict[str, Any]]:
+    """:func:`rodlaw.estimators.fit_named` with the shared defaults, and its law check."""
+    from rodlaw.estimators import NotMonotoneWarning, fit_named, law_check
 
-    Candidates with a defect (:func:`_defects`) are skipped while another one has none; the
-    skipped ones get ``excluded`` (why).
-    """
-    sound = {n: f for n, f in fits.items() if not _defects(f)}
-    for n, f in fits.items():
-        f["excluded"] = None if n in sound or not sound else "; ".join(_defects(f))
-    pool = sound or fits
-    excluded = sorted(set(fits) - set(pool))
-    why_not = [f"{n} ({fits[n]['excluded']})" for n in excluded]
-    skipped = f"; excluded: {', '.join(why_not)}" if excluded else ""
-    cv = {n: (f["parameters"]["cv_error"], f["parameters"]["cv_std_error"])
-          for n, f in pool.items()}
-    scored = {n: v for n, v in cv.items() if math.isfinite(v[0])}
-    if not scored:
-        name = min(pool, key=lambda n: pool[n]["law_rms_residual"])
-        return name, ("the smallest law RMS residual (no estimator reported a CV error)"
-                      + skipped)
-    best = min(scored, key=lambda n: scored[n][0])
-    mean, se = scored[best]
-    limit = mean + (se if math.isfinite(se) else 0.0)
-    adequate = [n for n, (m, _) in scored.items() if m <= limit]
-    name = min(adequate, key=lambda n: (pool[n]["parameters"]["n_coefficients"], scored[n][0],
-                                        n))
-    why = (f"auto: the fewest coefficients among the built-in estimators whose CV error is "
-           f"within one standard error of the best ({best}: {mean:.3g} + {se:.2g}); "
-           f"candidates: {', '.join(sorted(fits))}{skipped}")
-    return name, why
-
-
-def _fit(name: str, X: np.ndarray, y: np.ndarray, w: np.ndarray, groups: np.ndarray,
-         s: np.ndarray) -> Any:
-    from rodlaw.estimators import create
-
-    est = create(name)
     try:
-        est.fit(X, y, sample_weight=w, groups=groups, s=s)
-    except ValueError as exc:
+        rep = fit_named(name, samples)
+        with warnings.catch_warnings():  # law_check says it, as an exclusion or a warning
+            warnings.simplefilter("ignore", NotMonotoneWarning)
+            law = rep.estimator.to_law(warn=False, name=name)
+    except (ValueError, RuntimeError, ArithmeticError) as exc:
         raise ValueError(f"estimator {name!r} cannot fit the samples: {exc}") from exc
-    return est
+    excluded, check = law_check(law, rep, samples)
+    return rep, excluded, check
+
+
+def _fit_and_select(names: list[str], samples: Any, label: str, notes: list[str],
+                    sources: dict[str, str], given: bool
+                    ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """Fit the candidates and select one (:func:`rodlaw.estimators.select`, its default
+    rule, as ``rodlaw study``): (selected, candidates, fitted estimators)."""
+    from rodlaw.estimators import DEFAULT_RULE, from_samples, select
+
+    X, y, _, _, _ = from_samples(samples)
+    candidates: dict[str, dict[str, Any]] = {}
+    reports: dict[str, Any] = {}
+    exclusions: dict[str, list[str]] = {}
+    for name in names:
+        try:
+            rep, excluded, check = _fit_one(name, samples)
+        except ValueError as exc:
+            if given:
+                raise
+            candidates[name] = {"error": str(exc)}
+            exclusions[name] = [f"the fit failed: {exc}"]
+            notes.append(f"{name} left out: {exc}")
+            continue
+        reports[name], exclusions[name] = rep, excluded
+        candidates[name] = _summary(rep, X, y, sources.get(name, "built-in"), excluded, check)
+    if not reports:
+        raise ValueError(f"{label}: no built-in estimator could fit the samples: "
+                         + "; ".join(c["error"] for c in candidates.values()))
+    if given:
+        name = names[0]
+        rep = reports[name]
+        selected = {"estimator": name, "chosen": rep.chosen,
+                    "by": "the user's choice (estimator given)",
+                    "rule": None, "score": candidates[name]["parameters"]["cv_error"],
+                    "candidates": [{"estimator": name, "chosen": rep.chosen,
+                                    "score": rep.cv_error,
+                                    "excluded": candidates[name]["excluded"]}]}
+    else:
+        selected = select(reports, rule=DEFAULT_RULE, exclusions=exclusions, order=names)
+        if selected["estimator"] is None:  # every law has a defect: choose among them all
+            failed = {n: w for n, w in exclusions.items() if n not in reports}
+            fallback = select(reports, rule=DEFAULT_RULE, exclusions=failed, order=names)
+            selected = {**fallback, "candidates": selected["candidates"],
+                        "note": "every candidate has a defect (see candidates[].excluded): "
+                                "the rule chose among all that fitted; the law is unphysical "
+                                "(see warnings)"}
+    return selected, candidates, {n: r.estimator for n, r in reports.items()}
 
 
 def _model_name(inv: Any) -> str:
@@ -932,7 +931,7 @@ def _reversed_fit(p: np.ndarray, s: np.ndarray | None, f_file: np.ndarray,
                   m_file: np.ndarray, method: str, tangent_tol: float, name: str,
                   label: str) -> float | None:
     """Relative residual of the same estimator with the rows reversed (None if it fails)."""
-    from rodlaw.estimators import from_samples
+    from rodlaw.estimators import fit_named
 
     rev_s = None if s is None else s[-1] - s[::-1]
     try:
@@ -940,14 +939,12 @@ def _reversed_fit(p: np.ndarray, s: np.ndarray | None, f_file: np.ndarray,
             warnings.simplefilter("ignore")
             *_, inv = _invert(p[::-1].copy(), rev_s, f_file, m_file, method, None,
                               tangent_tol, label)
-            X, y, w, groups, ss = from_samples(inv.planar)
             if _sign_agreement(inv.planar) <= 0:
                 return None
-            est = _fit(name, X, y, w, groups, ss)
-            r = y - np.asarray(est.predict(X), dtype=float)
+            rep = fit_named(name, inv.planar)
     except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError):
         return None
-    return _relative(float(np.sqrt(np.sum(w * r * r) / np.sum(w))), y)
+    return _relative(rep.law_rms_residual, np.asarray(inv.planar.moment, dtype=float))
 
 
 def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: Any = None,
@@ -957,8 +954,7 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
                  source: str | None = None) -> dict[str, Any]:
     """Estimate the bending law ``q = Q(kappa)`` from one measured shape under a tip wrench.
 
-    Rests on the assumption that the shape is loaded only at its tip (module notes): the
-    moment comes from the moment-arm identity ``q(s) = M + (r(L) - r(s)) x F``.
+    The shape must be loaded at its tip only: ``q(s) = M + (r(L) - r(s)) x F``.
 
     Parameters
     ----------
@@ -969,7 +965,7 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
         frame as ``points`` (force; force x length).
     s : array_like of shape (n,) or None
         Arc length of the stations (strictly increasing; an offset is removed); None: the
-        cumulative chord length.
+        chord length corrected by the curvature (:func:`arc_length`).
     estimator : str or None
         A registered estimator name; None or ``"auto"``: the best built-in (module notes).
     method : str
@@ -979,8 +975,7 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
     tangent_tol : float >= 0
         See :func:`clamp_frame` (rad, default 1e-4).
     out : path-like or None
-        Folder to write ``law.png``, ``samples.csv`` and ``result.json`` into, whole or not
-        at all (its parents are created); checked before any work.
+        Folder for ``law.png``, ``samples.csv`` and ``result.json`` (whole or not at all).
     render : bool
         Draw ``law.png`` (only with ``out``).
     source : str or None
@@ -989,106 +984,70 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
     Returns
     -------
     dict
-        JSON-ready: ``estimator``, ``stiffness_at_zero`` (force x length^2),
-        ``parameters`` {``complexity``, ``chosen``, ``coefficients``, ...},
-        ``law_rms_residual`` (force x length), ``law_relative_residual`` (over the largest
-        ``|q|``), ``n_stations``, ``model``, ``notes``, ``warnings``, plus ``shape``,
-        ``length``, ``s_source``, ``load``, ``frame``, ``inverse``, ``sign_agreement``,
-        ``curvature_range``, ``moment_range``, ``candidates``, ``selection``, ``seconds``,
-        and ``out`` and ``files`` when written.
+        JSON-ready (module notes, Outputs): ``estimator``, ``stiffness_at_zero``,
+        ``parameters``, ``law_rms_residual``, ``selected`` (the rule and the candidates),
+        ``candidates``, ``notes``, ``warnings``, ...; ``out`` and ``files`` when written.
 
     Warns
     -----
     PoorFitWarning
-        The law explains the samples poorly, has a stiffness <= 0 at zero or is not
-        increasing inside the fitted range (module notes); also listed under ``warnings``.
+        A poor or unphysical law (module notes); also listed under ``warnings``.
 
     Raises
     ------
     ValueError
-        Bad shape, loads or options; a shape or load that is not planar (a centerline alone
-        cannot split 3-D bending); loads whose moment disagrees in sign with the curvature
-        (message starting with ``force``); rows that fit far better reversed (the tip listed
-        first); an unknown estimator (the registry's message lists the available ones); an
-        estimator that cannot fit; an unusable ``out``.
+        Bad shape, loads or options; a shape or load that is not planar; loads whose moment
+        disagrees in sign with the curvature (message starting with ``force``); rows that fit
+        far better reversed; an unknown estimator or one that cannot fit; an unusable ``out``.
     """
-    start = time.perf_counter()
-    label = source or "points"
-    from rodlaw.rod import vector3
-
-    f_file = vector3(force, "force")
-    m_file = vector3(moment, "moment")
-    for name_, vec in (("force", f_file), ("moment", m_file)):
-        if np.max(np.abs(vec)) > MAX_MAGNITUDE:
-            raise ValueError(f"{name_} {vec.tolist()} has a component beyond "
-                             f"{MAX_MAGNITUDE:.0e} in magnitude; rescale the loads (and the "
-                             "shape) to other units")
-    if estimator is not None and not isinstance(estimator, str):
-        raise ValueError(f"estimator must be a registered name or None (auto), got "
-                         f"{estimator!r}")
-    auto = estimator is None or estimator == "auto"
+    start, label = time.perf_counter(), source or "points"
+    f_file, m_file = _check_loads(force, moment)
+    auto = _is_auto(estimator)
     out_path = _check_out(out) if out is not None else None
     p, s_arr = _check_shape(points, s, label)
-    if auto:
-        from rodlaw.estimators import available
-    else:
-        from rodlaw.estimators.registry import get
-
-        given = get(str(estimator))  # UnknownEstimatorError (a ValueError) lists the valid
-    frame, pc, f, m, inv = _invert(p, s_arr, f_file, m_file, method, tangent, tangent_tol,
-                                   label)
-    samples = inv.planar
+    names, sources = _candidate_names(None if auto else str(estimator))
+    frame, pc, f, m, inv, s_note = _invert_arc(p, s_arr, f_file, m_file, method, tangent,
+                                               tangent_tol, label)
+    samples, notes = inv.planar, [frame.note]
     agreement = _check_sign(samples, label)
-
-    from rodlaw.estimators import from_samples
-
-    X, y, w, groups, ss = from_samples(samples)
-    notes = [frame.note]
-    candidates: dict[str, dict[str, Any]] = {}
-    fitted: dict[str, Any] = {}
-    if auto:
-        for info in available():
-            if info.source != "built-in":
-                continue
-            try:
-                fitted[info.name] = _fit(info.name, X, y, w, groups, ss)
-            except ValueError as exc:
-                candidates[info.name] = {"error": str(exc)}
-                notes.append(f"{info.name} left out: {exc}")
-                continue
-            candidates[info.name] = _summary(info.name, fitted[info.name], X, y, w, "built-in")
-        ok = {n: c for n, c in candidates.items() if "error" not in c}
-        if not ok:
-            raise ValueError(f"{label}: no built-in estimator could fit the samples: "
-                             + "; ".join(c["error"] for c in candidates.values()))
-        name, selection = _pick(ok)
-    else:
-        name = str(estimator)
-        fitted[name] = _fit(name, X, y, w, groups, ss)
-        candidates[name] = _summary(name, fitted[name], X, y, w, given.source)
-        selection = "given by the user"
-    chosen = candidates[name]
+    selected, candidates, fitted = _fit_and_select(names, samples, label, notes, sources,
+                                                   given=not auto)
+    name, chosen = selected["estimator"], candidates[selected["estimator"]]
     found = _judge(chosen, samples, label)
+    narrow = _narrow_range(samples, label)
     if chosen["law_relative_residual"] > _SUSPECT or found:
-        rel_rev = _reversed_fit(p, s_arr, f_file, m_file, method, tangent_tol, name, label)
-        if rel_rev is not None and rel_rev <= _REVERSED_GOOD and \
-                rel_rev * _REVERSED_GAIN <= chosen["law_relative_residual"]:
-            raise ValueError(
-                f"{label}: the rows look listed from the tip, or the loads are not the ones "
-                f"that bent this shape: the {name} law leaves an RMS residual of "
-                f"{100 * chosen['law_relative_residual']:.3g}% of the largest moment, and only "
-                f"{100 * rel_rev:.3g}% with the rows reversed; the first row must be the clamp: "
-                "reverse the rows, or if the first row is the clamp, check the force and the "
-                "moment")
+        _check_order(p, s_arr, f_file, m_file, method, tangent_tol, name, label, chosen)
+    if narrow is not None:
+        found.append(narrow[0])
     for text in found:
         warnings.warn(text, PoorFitWarning, stacklevel=2)
-    if s_arr is None:
-        notes.append("no arc length in the input: the cumulative chord length is used (short "
-                     "by about sum kappa^2 h^3 / 24 for a curved shape)")
+    result = _result(selected, candidates, samples, inv, frame, pc, (f_file, m_file, f, m),
+                     notes, found, source, s_note, agreement)
+    result["identifiable"] = narrow is None
+    if narrow is not None:
+        result["secant_stiffness"] = narrow[1]
+    if out_path is not None:
+        shown = fitted if auto else {name: fitted[name]}
+        _write_result(out_path, result, samples, pc, shown, name, source, render, start)
+    result["seconds"] = time.perf_counter() - start
+    log.info("%s: %s, EI(0) %.6g, law RMS residual %.3g (%.3f s)", label, name,
+             result["stiffness_at_zero"], result["law_rms_residual"], result["seconds"])
+    return json_ready(result)
+
+
+def _result(selected: dict[str, Any], candidates: dict[str, Any], samples: Any, inv: Any,
+            frame: ClampFrame, pc: np.ndarray, loads: tuple[np.ndarray, ...],
+            notes: list[str], found: list[str], source: str | None, s_note: str | None,
+            agreement: float) -> dict[str, Any]:
+    """The result of :func:`estimate_law` (before the files and the time)."""
+    f_file, m_file, f, m = loads
+    if s_note:
+        notes.append(s_note)
     notes.append("the moment comes from the moment-arm identity q(s) = M + (r(L) - r(s)) x F: "
                  "valid only if the shape is loaded at its tip alone, by dead loads")
-    est = fitted[name]
-    result = {
+    name = selected["estimator"]
+    chosen = candidates[name]
+    return {
         "estimator": name,
         "stiffness_at_zero": chosen["stiffness_at_zero"],
         "parameters": chosen["parameters"],
@@ -1100,8 +1059,9 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
         "warnings": found,
         "shape": source,
         "length": float(inv.s[-1]),
-        "s_source": inv.s_source,
-        "selection": selection,
+        "s_source": "arc" if s_note else inv.s_source,
+        "selection": selected["by"],
+        "selected": selected,
         "load": {"force": f_file.tolist(), "moment": m_file.tolist(),
                  "force_clamp_frame": f.tolist(), "moment_clamp_frame": m.tolist(),
                  "follower": False},
@@ -1115,27 +1075,111 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
         "moment_range": [float(samples.moment.min()), float(samples.moment.max())],
         "candidates": candidates,
     }
-    if out_path is not None:
-        fit_q = np.asarray(est.predict(samples.kappa), dtype=float)
-        table = np.column_stack([samples.s, pc, samples.kappa, samples.moment, samples.weight,
-                                 fit_q])
-        result["out"] = str(out_path)
-        result["files"] = [n for n in OUTPUT_FILES if render or n != "law.png"]
-        writers: dict[str, Callable[[Path], None]] = {
-            "samples.csv": lambda path: _write_samples(path, table)}
-        if render:
-            shown = fitted if auto else {name: est}
-            title = f"{Path(source).name if source else 'shape'}: {name} chosen, " \
-                    f"EI(0) = {chosen['stiffness_at_zero']:.6g}"
-            writers["law.png"] = lambda path: _write_chart(path, samples, shown, title)
-        result["seconds"] = time.perf_counter() - start
-        writers["result.json"] = lambda path: path.write_text(
-            json_text(result, indent=2) + "\n", encoding="utf-8")
-        _write_folder(out_path, writers)
+
+
+def _is_auto(estimator: Any) -> bool:
+    if estimator is not None and not isinstance(estimator, str):
+        raise ValueError(f"estimator must be a registered name or None (auto), got "
+                         f"{estimator!r}")
+    return estimator is None or estimator == "auto"
+
+
+def _check_loads(force: Any, moment: Any) -> tuple[np.ndarray, np.ndarray]:
+    from rodlaw.rod import vector3
+
+    f_file = vector3(force, "force")
+    m_file = vector3(moment, "moment")
+    for name_, vec in (("force", f_file), ("moment", m_file)):
+        if np.max(np.abs(vec)) > MAX_MAGNITUDE:
+            raise ValueError(f"{name_} {vec.tolist()} has a component beyond "
+                             f"{MAX_MAGNITUDE:.0e} in magnitude; rescale the loads (and the "
+                             "shape) to other units")
+    return f_file, m_file
+
+
+def _candidate_names(estimator: str | None) -> tuple[list[str], dict[str, str]]:
+    """The candidates (auto: the shared built-in list) and each one's source."""
+    from rodlaw.estimators import DEFAULT_CANDIDATES, available
+
+    if estimator is None:
+        built_in = {info.name for info in available() if info.source == "built-in"}
+        return [n for n in DEFAULT_CANDIDATES if n in built_in], {}
+    from rodlaw.estimators.registry import get
+
+    given = get(estimator)  # UnknownEstimatorError (a ValueError) lists the valid
+    return [estimator], {estimator: given.source}
+
+
+def arc_length(points: np.ndarray, kappa: np.ndarray) -> np.ndarray:
+    """Arc length of a curve through ``points`` whose curvature at the points is ``kappa``.
+
+    Each chord ``c`` is taken as a circular arc of the mean curvature ``k`` of its ends:
+    ``a = 2 arcsin(k c / 2) / k`` (longer than the chord by about ``k^2 c^3 / 24``).
+    """
+    chord = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    k = 0.5 * np.abs(kappa[1:] + kappa[:-1])
+    x = np.clip(0.5 * k * chord, 0.0, 1.0)
+    ratio = np.ones_like(x)
+    big = x > 1e-8
+    ratio[big] = np.arcsin(x[big]) / x[big]
+    ratio[~big] = 1.0 + x[~big] ** 2 / 6.0
+    return np.concatenate([[0.0], np.cumsum(chord * ratio)])
+
+
+def _invert_arc(p: np.ndarray, s: np.ndarray | None, f_file: np.ndarray, m_file: np.ndarray,
+                method: str, tangent: Any, tangent_tol: float, label: str
+                ) -> tuple[ClampFrame, np.ndarray, np.ndarray, np.ndarray, Any, str | None]:
+    """:func:`_invert`; without ``s``, again with the arc length from the first inverse's
+    curvature (:func:`arc_length`) instead of the chord length. The note says so."""
+    frame, pc, f, m, inv = _invert(p, s, f_file, m_file, method, tangent, tangent_tol, label)
+    if s is not None or inv.s_source != "chord" or inv.planar is None:
+        return frame, pc, f, m, inv, None
+    kappa = np.interp(inv.s, inv.planar.s, inv.planar.kappa)
+    s_arc = arc_length(pc, kappa)
+    frame, pc, f, m, inv = _invert(p, s_arc, f_file, m_file, method, tangent, tangent_tol,
+                                   label)
+    note = ("no arc length in the input: it is the chord length corrected by the curvature of "
+            "a first inversion (each chord a circular arc; the chord length alone is short by "
+            "about sum kappa^2 h^3 / 24)")
+    return frame, pc, f, m, inv, note
+
+
+def _check_order(p: np.ndarray, s_arr: np.ndarray | None, f_file: np.ndarray,
+                 m_file: np.ndarray, method: str, tangent_tol: float, name: str, label: str,
+                 chosen: dict[str, Any]) -> None:
+    """Refuse rows that fit far better reversed (the tip listed first)."""
+    rel_rev = _reversed_fit(p, s_arr, f_file, m_file, method, tangent_tol, name, label)
+    if rel_rev is not None and rel_rev <= _REVERSED_GOOD and \
+            rel_rev * _REVERSED_GAIN <= chosen["law_relative_residual"]:
+        raise ValueError(
+            f"{label}: the rows look listed from the tip, or the loads are not the ones "
+            f"that bent this shape: the {name} law leaves an RMS residual of "
+            f"{100 * chosen['law_relative_residual']:.3g}% of the largest moment, and only "
+            f"{100 * rel_rev:.3g}% with the rows reversed; the first row must be the clamp: "
+            "reverse the rows, or if the first row is the clamp, check the force and the "
+            "moment")
+
+
+def _write_result(out_path: Path, result: dict[str, Any], samples: Any, pc: np.ndarray,
+                  shown: dict[str, Any], name: str, source: str | None, render: bool,
+                  start: float) -> None:
+    """``samples.csv``, ``law.png`` (with ``render``) and ``result.json`` into ``out``."""
+    est = shown[name]
+    fit_q = np.asarray(est.predict(samples.kappa), dtype=float)
+    table = np.column_stack([samples.s, pc, samples.kappa, samples.moment, samples.weight,
+                             fit_q])
+    result["out"] = str(out_path)
+    result["files"] = [n for n in OUTPUT_FILES if render or n != "law.png"]
+    writers: dict[str, Callable[[Path], None]] = {
+        "samples.csv": lambda path: _write_samples(path, table)}
+    if render:
+        title = f"{Path(source).name if source else 'shape'}: {name} chosen, " \
+                f"EI(0) = {result['stiffness_at_zero']:.6g}"
+        writers["law.png"] = lambda path: _write_chart(path, samples, shown, title)
     result["seconds"] = time.perf_counter() - start
-    log.info("%s: %s, stiffness at zero %.6g, law RMS residual %.3g (%.3f s)", label, name,
-             result["stiffness_at_zero"], result["law_rms_residual"], result["seconds"])
-    return json_ready(result)
+    writers["result.json"] = lambda path: path.write_text(
+        json_text(result, indent=2) + "\n", encoding="utf-8")
+    _write_folder(out_path, writers)
 
 
 def _zero_offset(samples: Any) -> float | None:
@@ -1148,6 +1192,33 @@ def _zero_offset(samples: Any) -> float | None:
     a = np.vander(k / span, 4, increasing=True) * np.sqrt(w)[:, None]
     coef, *_ = np.linalg.lstsq(a, q * np.sqrt(w), rcond=None)
     return float(coef[0]) / top
+
+
+#: A shape whose curvature samples span less than this fraction of their largest magnitude
+#: (and do not reach zero) identifies only the secant stiffness q / kappa, not the law.
+NARROW_RANGE = 0.2
+
+
+def _narrow_range(samples: Any, label: str) -> tuple[str, float] | None:
+    """A warning and the secant stiffness when the samples cannot identify a law's shape.
+
+    Under a pure tip moment every station has the same curvature: the samples then sit at one
+    point of the law, and any curve through it (with Q(0) = 0) fits them. Only the secant
+    ``sum(w kappa q) / sum(w kappa^2)`` is identified.
+    """
+    k, q, w = (np.asarray(a, dtype=float) for a in (samples.kappa, samples.moment,
+                                                     samples.weight))
+    top = float(np.max(np.abs(k)))
+    if top == 0 or (k.min() <= 0 <= k.max()) or float(np.ptp(k)) >= NARROW_RANGE * top:
+        return None
+    secant = float(np.sum(w * k * q) / np.sum(w * k * k))
+    text = (f"{label}: the curvature along the shape spans only {100 * np.ptp(k) / top:.3g}% "
+            f"of its magnitude ([{k.min():.4g}, {k.max():.4g}], less than "
+            f"{100 * NARROW_RANGE:g}%: nearly constant, as under a pure tip moment), so the "
+            f"samples identify only the secant stiffness q/kappa = {secant:.6g}, not the law's "
+            "slope nor its stiffness at zero, which are extrapolations; add a shape under a "
+            "tip force (its moment runs to zero at the tip) to identify the law")
+    return text, secant
 
 
 def _judge(chosen: dict[str, Any], samples: Any, label: str) -> list[str]:

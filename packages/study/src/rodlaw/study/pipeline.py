@@ -18,8 +18,9 @@ DESIGN.md, seed paper sections 3-4):
    uniform (linear) law can do is found by a 1-D minimization of the same error over EI;
 6. compare the inverse's curvature and moment samples with the lattice's own section-frame
    curvature and section resultants (the ground truth the paper could not show);
-7. select one estimator (``metrics["selected"]``): the smallest cross-validation error among
-   the candidates that are not excluded (a failed fit or validation prediction, a stiffness at
+7. select one estimator (``metrics["selected"]``, :func:`rodlaw.estimators.select` with its
+   default rule): the smallest cross-validation error among the candidates that are not
+   excluded (a failed fit or validation prediction, a stiffness at
    zero <= 0, a law not monotone on its fitted range unless the samples show the kink); each
    candidate says why it was excluded.
 
@@ -32,8 +33,13 @@ centerline error is reported (null). A rod prediction without a stable equilibri
 failed prediction. The study then fails (``converged`` False, ``metrics["failures"]`` says
 why), and its outputs are still written; so it does when no estimator is left to select.
 
-Every step is timed. The results go to a folder that is built beside its final place and
-renamed into it only when complete (:func:`rodlaw.study.report.write_outputs`).
+The steps are functions over frozen dataclasses: :func:`calibrate` (steps 1-3,
+:class:`Calibration`), :func:`fit` (4, :class:`Fits`), :func:`validate` (5, :class:`Validation`),
+:func:`ground_truth` (6, :class:`GroundTruth`), and :func:`to_metrics` (the metrics, with the
+selection of step 7); :func:`compute_study` runs them all into a :class:`Study` without writing.
+
+Every step is timed (:class:`Timer`). The results go to a folder that is built beside its
+final place and renamed into it only when complete (:func:`rodlaw.study.report.write_outputs`).
 
 Heavy modules (scikit-learn, matplotlib, pyvista, meshio) are imported inside the functions
 that need them.
@@ -41,7 +47,6 @@ that need them.
 
 from __future__ import annotations
 
-import inspect
 import logging
 import math
 import os
@@ -57,11 +62,26 @@ import numpy as np
 
 from .scene import LoadSpec, Scene, SceneError, load_scene
 
-__all__ = ["KINK_MIN_SPAN", "KINK_MOMENT_TOL", "MAX_CENTERLINE_STRETCH", "MIN_RELATIVE_STIFFNESS",
-           "ROD_ATOL", "ROD_RTOL", "CalibrationShapeError", "StudyConvergenceError",
-           "StudyResult", "run_study"]
+__all__ = ["MAX_CENTERLINE_STRETCH", "ROD_ATOL", "ROD_RTOL", "Calibration",
+           "CalibrationShapeError", "Fits", "GroundTruth", "Measured", "Study",
+           "StudyConvergenceError", "StudyResult", "Timer", "Validation", "calibrate",
+           "compute_study", "fit", "ground_truth", "run_study", "select_estimator",
+           "to_metrics", "validate"]
 
 log = logging.getLogger("rodlaw.study")
+
+#: The law checks' thresholds (:func:`rodlaw.estimators.law_check`), re-exported lazily
+#: (importing rodlaw.study does not import rodlaw.estimators).
+_SERVICE_CONSTANTS = ("KINK_MIN_SPAN", "KINK_MOMENT_TOL", "MIN_RELATIVE_STIFFNESS")
+__all__ += _SERVICE_CONSTANTS
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SERVICE_CONSTANTS:
+        from rodlaw.estimators import service
+
+        return getattr(service, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: Integrator tolerances of the forward rod solves of the validation (the centerline errors
 #: measured are ~1e-4 L and larger; the integrator's are below 1e-8 L).
@@ -80,16 +100,6 @@ _PLANE_AXIS = {"xy": "bend2", "xz": "bend1"}
 #: beyond it is refused (:class:`CalibrationShapeError`); a validation load beyond it is a
 #: failed validation.
 MAX_CENTERLINE_STRETCH = 0.01
-#: A law's stiffness counts as not positive where it is below this fraction of its largest
-#: stiffness on the fitted range (e.g. a sine's zero slope at a quarter period, 1e-17).
-MIN_RELATIVE_STIFFNESS = 1e-6
-#: A law that is not monotone on its fitted range is accepted (a kink) only when the
-#: calibration samples show its maximum: past the curvature where its stiffness first vanishes,
-#: the samples must span at least this fraction of that side's curvature range ...
-KINK_MIN_SPAN = 0.1
-#: ... and none of their moments may exceed the law's maximum by more than this many law RMS
-#: residuals.
-KINK_MOMENT_TOL = 3.0
 
 
 class StudyConvergenceError(RuntimeError):
@@ -132,6 +142,8 @@ class StudyResult:
         ``"bend2"``).
     predictions : dict of str to list of RodSolution or None
         Per estimator name, the prediction of each validation load (None where it failed).
+    study : Study
+        Every step's result (:class:`Study`).
     """
 
     metrics: dict[str, Any]
@@ -143,11 +155,12 @@ class StudyResult:
     validation: list[Any] = field(default_factory=list, repr=False)
     estimators: dict[str, dict[str, Any]] = field(default_factory=dict, repr=False)
     predictions: dict[str, list[Any]] = field(default_factory=dict, repr=False)
+    study: Any = field(default=None, repr=False)
 
 
 # ----------------------------------------------------------------------------- helpers
-class _Timer:
-    """Wall time per step (seconds), accumulated."""
+class Timer:
+    """Wall time per step (seconds), accumulated: ``with timer("fit"): ...``."""
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {}
@@ -235,7 +248,10 @@ def _lattice_summary(eq: Any) -> dict[str, Any]:
 
 # ----------------------------------------------------------------------------- 2-3: measure
 @dataclass(frozen=True)
-class _Measured:
+class Measured:
+    """A measured calibration shape: stations ``s``, ``points`` (n, 3), ``frames`` (or
+    None), and the tip wrench in global components."""
+
     s: np.ndarray
     points: np.ndarray
     frames: np.ndarray | None
@@ -243,7 +259,7 @@ class _Measured:
     moment: np.ndarray
 
 
-def _measure(eq: Any, load: LoadSpec, scene: Scene, rng: np.random.Generator) -> _Measured:
+def _measure(eq: Any, load: LoadSpec, scene: Scene, rng: np.random.Generator) -> Measured:
     """The centerline (and frames) as measured, and the tip wrench in global components.
 
     Only the scene's measured stations (:meth:`Scene.station_index`) are kept.
@@ -262,7 +278,7 @@ def _measure(eq: Any, load: LoadSpec, scene: Scene, rng: np.random.Generator) ->
     if load.follower:  # the known loads are fixed in the tip frame: rotate them with it
         rot = fr.rotations[-1]  # type: ignore[union-attr]
         force, moment = rot @ force, rot @ moment
-    return _Measured(s, points, frames, force, moment)
+    return Measured(s, points, frames, force, moment)
 
 
 def _inverse_hint(scene: Scene) -> str:
@@ -282,7 +298,7 @@ def _inverse_hint(scene: Scene) -> str:
             "between them; use a smaller calibration load (or more cells)")
 
 
-def _invert(m: _Measured, noise: float) -> Any:
+def _invert(m: Measured, noise: float) -> Any:
     from rodlaw.rod import invert_shape
 
     return invert_shape(m.points, force=m.force, moment=m.moment, frames=m.frames, s=m.s,
@@ -290,44 +306,12 @@ def _invert(m: _Measured, noise: float) -> Any:
 
 
 # ----------------------------------------------------------------------------- 4: fit
-def _create(name: str, odd: bool) -> tuple[Any, dict[str, Any]]:
-    from rodlaw.estimators.registry import create, get
-
-    params: dict[str, Any] = {}
-    if odd:
-        try:
-            accepted = inspect.signature(get(name).factory).parameters
-        except (TypeError, ValueError):  # pragma: no cover - no introspectable signature
-            accepted = {}
-        if "odd" in accepted:
-            params["odd"] = True
-    return create(name, **params), params
-
-
 def _fit_axis(name: str, odd: bool, samples: list[Any]) -> tuple[Any, dict[str, Any]]:
-    from rodlaw.estimators import from_samples
+    """One estimator on one axis (:func:`rodlaw.estimators.fit_named`): (estimator, info)."""
+    from rodlaw.estimators import fit_named
 
-    est, params = _create(name, odd)
-    X, y, w, groups, s = from_samples(samples)
-    est.fit(X, y, sample_weight=w, groups=groups, s=s)
-    res = np.asarray(est.predict(X), dtype=float) - y
-    cv = getattr(est, "cv_results_", {})
-    mean = np.asarray(cv.get("mean_cv_error", [np.nan]), dtype=float)
-    chosen = np.asarray(cv.get("chosen", np.zeros(mean.shape, bool)), dtype=bool)
-    cv_error = float(mean[chosen][0]) if chosen.any() and np.isfinite(mean[chosen][0]) \
-        else float("nan")
-    complexity = est.complexity_
-    info = {
-        "stiffness_at_zero": float(np.asarray(est.derivative(np.zeros(1)))[0]),
-        "law_rms_residual": float(np.sqrt(np.sum(w * res * res) / np.sum(w))),
-        "complexity": complexity.item() if isinstance(complexity, np.generic) else complexity,
-        "chosen": str(getattr(est, "selection_", f"complexity={complexity}")),
-        "cv_error": cv_error,
-        "fitted_range": [float(v) for v in np.ravel(est.domain_)[:2]],
-        "options": params,
-        "n_samples": int(np.size(y)),
-    }
-    return est, info
+    rep = fit_named(name, samples, odd=odd)
+    return rep.estimator, rep.info()
 
 
 def _trim(samples: Any, s_min: float) -> Any:
@@ -356,9 +340,9 @@ def _torsion_gj(samples: list[Any]) -> float | None:
     return gj if gj > 0 else None
 
 
-def _output_error(scene: Scene, measured: list[Any], plane: str | None,
-                  reference: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+def _output_error(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
     """Output-error estimation (``[estimators] output_error``): (fit or None, metrics entry)."""
+    measured, plane, reference = cal.measured, cal.plane, cal.reference
     family = scene.output_error
     entry: dict[str, Any] = {"family": family}
     why = None
@@ -374,7 +358,8 @@ def _output_error(scene: Scene, measured: list[Any], plane: str | None,
     from rodlaw.estimators import fit_output_error
 
     fit = fit_output_error(family, [(m.s, m.points) for m in measured],
-                           [(m.force, m.moment) for m in measured])
+                           [(m.force, m.moment) for m in measured],
+                           samples=[inv.planar for inv in cal.inverses])
     ei0 = float(np.asarray(fit.law.stiffness(np.zeros(1)), dtype=float)[0])
     entry.update({
         "run": True, "params": [float(v) for v in fit.params], "stiffness_at_zero": ei0,
@@ -440,8 +425,7 @@ def _best_uniform(load: LoadSpec, s: np.ndarray, c: np.ndarray, length: float, e
 
 def _law_checks(laws: dict[str, Any], infos: dict[str, dict[str, Any]],
                 samples: dict[str, list[Any]], axes: list[str]) -> dict[str, Any]:
-    """Whether a fitted law may be selected: a positive stiffness at zero, and monotone on its
-    fitted range unless the calibration samples show its maximum (a kink).
+    """Whether a fitted law may be selected (:func:`rodlaw.estimators.law_check` per axis).
 
     Returns
     -------
@@ -450,85 +434,21 @@ def _law_checks(laws: dict[str, Any], infos: dict[str, dict[str, Any]],
         ``{"monotone", "not_monotone_at": [lo, hi] | None, "kink_in_data"}`` of each axis
         (the axis's own dict when one axis is fitted).
     """
-    from rodlaw.estimators import from_samples
+    from rodlaw.estimators import law_check
 
     excluded: list[str] = []
     report: dict[str, Any] = {}
     for axis in axes:
-        law, info = laws[axis], infos[axis]
         label = f" ({axis})" if len(axes) > 1 else ""
-        ei0 = info["stiffness_at_zero"]
-        if not (math.isfinite(ei0) and ei0 > 0):
-            excluded.append(f"its stiffness at zero curvature{label} is EI(0) = {ei0:.4g} <= 0 "
-                            "(a law must resist bending: moment and curvature of one sign)")
-        lo, hi = law.domain
-        k = np.linspace(lo, hi, 1025)
-        q, dq = (np.asarray(law.moment(k), dtype=float), np.asarray(law.stiffness(k), float))
-        floor = MIN_RELATIVE_STIFFNESS * float(np.max(np.abs(dq)))
-        bad = ~(dq > floor)
-        bad[1:] |= ~(np.diff(q) > 0)
-        entry: dict[str, Any] = {"monotone": not bool(bad.any()), "not_monotone_at": None,
-                                 "kink_in_data": None}
-        if bad.any():
-            runs = _runs(k, bad)
-            entry["not_monotone_at"] = runs
-            X, y, _, _, _ = from_samples(samples[axis])
-            X = np.asarray(X, dtype=float)
-            shown = _kink_in_data(law, k, bad, X[:, 0] if X.ndim > 1 else X,
-                                  np.asarray(y, dtype=float), info["law_rms_residual"])
-            entry["kink_in_data"] = shown
-            if not shown:
-                where = " and ".join(f"[{a:.4g}, {b:.4g}]" for a, b in runs[:3]) + (
-                    f" and {len(runs) - 3} more" if len(runs) > 3 else "")
-                excluded.append(
-                    f"it is not monotone inside its fitted range{label} [{lo:.4g}, {hi:.4g}] "
-                    f"(stiffness <= 0 or the moment decreasing at kappa in {where}), and no "
-                    "calibration load reached that maximum of the law (the samples do not "
-                    "show a kink there)")
-        report[axis] = entry
+        why, report[axis] = law_check(laws[axis], infos[axis], samples[axis], label)
+        excluded += why
     return {"excluded": excluded, "law_check": report[axes[0]] if len(axes) == 1 else report}
-
-
-def _runs(k: np.ndarray, bad: np.ndarray) -> list[list[float]]:
-    """The intervals ``[k_first, k_last]`` of the runs of consecutive True in ``bad``."""
-    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
-    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-    return [[float(k[a]), float(k[b])] for a, b in zip(starts, stops, strict=True)]
 
 
 def _short_error(text: str, limit: int = 200) -> str:
     """The first ``limit`` characters of an error message (the whole one is recorded too)."""
     text = " ".join(str(text).split())
     return text if len(text) <= limit else text[:limit - 3].rstrip() + "..."
-
-
-def _kink_in_data(law: Any, k: np.ndarray, bad: np.ndarray, kappa: np.ndarray,
-                  moment: np.ndarray, residual: float) -> bool:
-    """True when the calibration samples show the law's loss of monotonicity on each side.
-
-    On each side of zero where the law stops increasing (first at the grid point ``k*``; its
-    largest moment magnitude up to there ``Q*``), the samples beyond ``k*`` must span at least
-    :data:`KINK_MIN_SPAN` of that side's curvature range and stay at or below ``Q*`` (within
-    :data:`KINK_MOMENT_TOL` law RMS residuals, and the law's change over one grid step): a load
-    that reached the maximum. A law that only turns down at the ends of the data, or wiggles
-    inside them while the samples keep rising, fails this.
-    """
-    step = float(np.max(np.abs(law.stiffness(k)))) * float(k[1] - k[0])  # grid resolution
-    tol = KINK_MOMENT_TOL * float(residual if math.isfinite(residual) else 0.0) + step
-    for sign in (1.0, -1.0):
-        side = bad & (sign * k > 0)
-        if not side.any():
-            continue
-        k_star = float(k[side][np.argmin(sign * k[side])])
-        before = (sign * k >= 0) & (sign * k <= sign * k_star)
-        q_star = float(np.max(sign * np.asarray(law.moment(k[before]), dtype=float)))  # |peak|
-        beyond = sign * kappa >= sign * k_star
-        far = float(np.max(sign * kappa)) if kappa.size else 0.0
-        if not beyond.any() or far <= 0 or far - sign * k_star < KINK_MIN_SPAN * far:
-            return False
-        if float(np.max(sign * moment[beyond])) > q_star + tol:
-            return False
-    return True
 
 
 def _extrapolation(sol: Any, est_by_axis: dict[str, Any], planar_axis: str | None
@@ -557,9 +477,10 @@ def _extrapolation(sol: Any, est_by_axis: dict[str, Any], planar_axis: str | Non
 
 
 # ----------------------------------------------------------------------------- 6: truth
-def _ground_truth(eqs: list[Any], inverses: list[Any], axes: list[str], cells: int
+def _ground_truth(sections: list[Any], inverses: list[Any], axes: list[str], cells: int
                   ) -> dict[str, Any]:
-    """Inverse samples against the lattice's section-frame curvature and section resultants."""
+    """Inverse samples against the lattice's section-frame curvature and section resultants
+    (``sections``: ``(s_mid, curvature, moment_body)`` of each calibration lattice)."""
     from scipy.interpolate import CubicSpline
 
     margin = max(2, cells // 5)
@@ -570,9 +491,7 @@ def _ground_truth(eqs: list[Any], inverses: list[Any], axes: list[str], cells: i
     dk_in: list[np.ndarray] = []
     dq_in: list[np.ndarray] = []
     k_scale = q_scale = 0.0
-    for eq, inv in zip(eqs, inverses, strict=True):
-        s_mid, kap = eq.section_curvature()
-        q_lat = eq.section_resultants().moment_body
+    for (s_mid, kap, q_lat), inv in zip(sections, inverses, strict=True):
         dk_case, dq_case = [], []
         for axis in axes:
             if axis not in inv.axes:
@@ -614,17 +533,659 @@ def _ground_truth(eqs: list[Any], inverses: list[Any], axes: list[str], cells: i
     }
 
 
-def _section_law_error(est: Any, eqs: list[Any], axis: str, cells: int) -> float:
+def _section_law_error(est: Any, sections: list[Any], axis: str, cells: int) -> float:
     """RMS of Q(kappa_lattice) - q_lattice over the interior cuts of the calibration lattices."""
     margin = max(2, cells // 5)
     j = _AXIS_INDEX[axis]
     diffs = []
-    for eq in eqs:
-        _, kap = eq.section_curvature()
-        q = eq.section_resultants().moment_body
+    for _, kap, q in sections:
         k_in, q_in = kap[margin:cells - margin, j], q[margin:cells - margin, j]
         diffs.append(np.asarray(est.predict(k_in), float) - q_in)
     return _rms(np.concatenate(diffs))
+
+
+# ----------------------------------------------------------------------------- the steps
+@dataclass(frozen=True)
+class Calibration:
+    """Steps 1-3: the lattice under the calibration loads, measured and inverted.
+
+    Attributes
+    ----------
+    scene : Scene
+    lattice : Lattice
+        The built lattice (``length`` its length L).
+    reference : dict
+        The lattice's bending-stiffness references (``metrics["reference"]``).
+    equilibria : tuple of Equilibrium
+        One per calibration load.
+    measured : tuple of Measured
+        The measured centerlines (and frames), one per calibration load.
+    inverses : tuple of InverseResult
+        The inverse of each measured shape.
+    samples : dict of str to list of LawSamples
+        Per axis (``"bend1"``, ``"bend2"``, ``"twist"``), the samples of every load that has
+        them, trimmed by ``[estimators] clamp_cells``.
+    fit_axes : tuple of str
+        The bending axes the laws are fitted about; ``primary`` is the one reported.
+    plane : str or None
+        ``"xy"``/``"xz"`` for a planar scene, None for 3-D.
+    """
+
+    scene: Scene
+    lattice: Any = field(repr=False)
+    length: float
+    reference: dict[str, Any]
+    equilibria: tuple[Any, ...] = field(repr=False)
+    measured: tuple[Measured, ...] = field(repr=False)
+    inverses: tuple[Any, ...] = field(repr=False)
+    samples: dict[str, list[Any]] = field(repr=False)
+    fit_axes: tuple[str, ...]
+    primary: str
+    plane: str | None
+
+    @property
+    def planar_axis(self) -> str | None:
+        """The bending axis of a planar scene (None: 3-D)."""
+        return _PLANE_AXIS[self.plane] if self.plane else None
+
+
+@dataclass(frozen=True)
+class Fits:
+    """Step 4: every estimator fitted to the calibration samples.
+
+    Attributes
+    ----------
+    calibration : Calibration
+    estimators : dict of str to dict of str to estimator
+        Per fitted estimator, the fitted regressor of each axis of ``calibration.fit_axes``.
+    reports : dict of str to dict of str to FitReport
+        Per fitted estimator and axis, its :class:`rodlaw.estimators.FitReport`.
+    laws : dict of str to dict of str to Law
+        Per fitted estimator and axis, its law (``to_law``).
+    failures : dict of str to str
+        Per estimator whose fit failed, why.
+    checks : dict of str to dict
+        Per fitted estimator, ``{"excluded": [...], "law_check": {...}}``
+        (:func:`rodlaw.estimators.law_check`).
+    output_error : OutputErrorFit or None
+        The output-error fit (``[estimators] output_error``); ``output_error_entry`` its
+        metrics entry.
+    torsion_gj : float or None
+        GJ from the twist samples (3-D scenes; None: none measured).
+    """
+
+    calibration: Calibration = field(repr=False)
+    estimators: dict[str, dict[str, Any]] = field(repr=False)
+    reports: dict[str, dict[str, Any]]
+    laws: dict[str, dict[str, Any]] = field(repr=False)
+    failures: dict[str, str]
+    checks: dict[str, dict[str, Any]]
+    output_error: Any = field(repr=False)
+    output_error_entry: dict[str, Any]
+    torsion_gj: float | None
+
+    @property
+    def names(self) -> list[str]:
+        """The fitted estimators, in scene order."""
+        return list(self.estimators)
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Step 5: the lattice under the validation loads against the rod predictions.
+
+    Attributes
+    ----------
+    equilibria : tuple of Equilibrium
+        One per validation load; ``centerlines`` their ``(s, c)`` (computed once).
+    predictions : dict of str to list of RodSolution or None
+        Per fitted estimator, its prediction of each load (None where it failed).
+    rows : dict of str to list of dict
+        Per fitted estimator, its ``validation`` rows of the metrics.
+    own_failures : dict of str to list of str
+        Per fitted estimator, its own failed predictions (a failed reference is not one).
+    baselines : list of dict
+        Per load, the ``metrics["validation"]`` entry (lattice, best uniform, homogenized).
+    uniform : list of RodSolution or None
+        Per load, the best uniform law's prediction.
+    output_error_rows : list of dict or None
+        The output-error law's validation rows (None: it was not run).
+    failures : list of str
+        Why the study failed (empty: it did not).
+    torsion_note : str or None
+    """
+
+    equilibria: tuple[Any, ...] = field(repr=False)
+    centerlines: tuple[tuple[np.ndarray, np.ndarray], ...] = field(repr=False)
+    predictions: dict[str, list[Any]] = field(repr=False)
+    rows: dict[str, list[dict[str, Any]]]
+    own_failures: dict[str, list[str]]
+    baselines: list[dict[str, Any]]
+    uniform: list[Any] = field(repr=False)
+    output_error_rows: list[dict[str, Any]] | None
+    failures: list[str]
+    torsion_note: str | None
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """Step 6: the inverse's samples against the lattice's sections.
+
+    Attributes
+    ----------
+    truth : dict
+        ``metrics["ground_truth"]``.
+    section_law : dict of str to float
+        Per fitted estimator, the RMS of ``Q(kappa_lattice) - q_lattice`` over the interior
+        cuts of the calibration lattices.
+    """
+
+    truth: dict[str, Any]
+    section_law: dict[str, float]
+
+
+@dataclass(frozen=True)
+class Study:
+    """Every step's result and the metrics: what the report, the CLI and the bench read."""
+
+    scene: Scene
+    calibration: Calibration = field(repr=False)
+    fits: Fits = field(repr=False)
+    validation: Validation = field(repr=False)
+    ground_truth: GroundTruth = field(repr=False)
+    metrics: dict[str, Any] = field(repr=False)
+
+
+def _quiet(msg: str) -> None:
+    log.info("%s", msg)
+
+
+def calibrate(scene: Scene, *, timer: Timer | None = None, progress: Progress | None = None
+              ) -> Calibration:
+    """Steps 1-3: solve the lattice under each calibration load, measure and invert it.
+
+    Raises
+    ------
+    StudyConvergenceError
+        A lattice solve did not converge.
+    CalibrationShapeError
+        A shape stretched beyond :data:`MAX_CENTERLINE_STRETCH`, or one the inverse cannot
+        invert.
+    SceneError
+        No calibration load bends the rod about an axis the scene needs.
+    """
+    timer, say = timer or Timer(), progress or _quiet
+    say(f"[1/6] lattice: {scene.lattice.cells} cells of {scene.lattice.section[0]}x"
+        f"{scene.lattice.section[1]}, {len(scene.calibration)} calibration load(s)")
+    with timer("lattice"):
+        lattice = scene.lattice.build()
+        reference = _references(scene, lattice)
+        cal_eqs = tuple(_calibration_lattice(lattice, i, ld)
+                        for i, ld in enumerate(scene.calibration))
+    say(f"[2/6] measuring {len(cal_eqs)} shape(s) (noise {scene.measurement.noise:g}, "
+        f"{'with' if scene.measurement.frames else 'no'} section frames) and inverting them")
+    rng = np.random.default_rng(scene.measurement.seed)
+    with timer("inverse"):
+        measured = tuple(_measure(eq, ld, scene, rng) for eq, ld in
+                         zip(cal_eqs, scene.calibration, strict=True))
+        inverses = tuple(_invert_calibration(scene, i, m) for i, m in enumerate(measured))
+    s_min = scene.clamp_cells * scene.lattice.spacing
+    samples = {axis: [_trim(inv.axes[axis], s_min) for inv in inverses if axis in inv.axes]
+               for axis in ("bend1", "bend2", "twist")}
+    fit_axes = _fit_axes(scene, samples)
+    planar_axis = _PLANE_AXIS[scene.plane] if scene.plane else None
+    primary = planar_axis or ("bend2" if "bend2" in fit_axes else "bend1")
+    return Calibration(scene=scene, lattice=lattice, length=float(lattice.length),
+                       reference=reference, equilibria=cal_eqs, measured=measured,
+                       inverses=inverses, samples=samples, fit_axes=tuple(fit_axes),
+                       primary=primary, plane=scene.plane)
+
+
+def _references(scene: Scene, lattice: Any) -> dict[str, Any]:
+    from rodlaw.lattice import stiffness_references
+
+    planar_axis = _PLANE_AXIS[scene.plane] if scene.plane else None
+    ref_axis = "a1" if planar_axis == "bend1" else "a2"
+    reference: dict[str, Any] = {k: float(v) for k, v in
+                                 stiffness_references(lattice, axis=ref_axis).items()}
+    reference["axis"] = ref_axis
+    if scene.plane is None and scene.lattice.section[0] != scene.lattice.section[1]:
+        other = "a1" if ref_axis == "a2" else "a2"
+        reference[other] = {k: float(v) for k, v in
+                            stiffness_references(lattice, axis=other).items()}
+    return reference
+
+
+def _calibration_lattice(lattice: Any, i: int, ld: LoadSpec) -> Any:
+    what = _describe_load("calibration", i, ld)
+    eq = _solve_lattice(lattice, ld, what)
+    stretch = _centerline_stretch(eq)
+    if abs(stretch) > MAX_CENTERLINE_STRETCH:
+        raise CalibrationShapeError(
+            f"{what}: {_stretch_text(stretch)} (the paper's case 1: 0.04%), so the law "
+            "fitted to this shape would be wrong and it is not fitted; use a smaller "
+            f"calibration load (|centerline stretch| <= {100 * MAX_CENTERLINE_STRETCH:g}% "
+            "of L)")
+    return eq
+
+
+def _invert_calibration(scene: Scene, i: int, m: Measured) -> Any:
+    try:
+        return _invert(m, scene.measurement.noise)
+    except ValueError as exc:
+        raise CalibrationShapeError(
+            f"{_describe_load('calibration', i, scene.calibration[i])}: the lattice "
+            f"was solved, but the inverse cannot invert its measured shape: {exc}"
+            f"{_inverse_hint(scene)}") from exc
+
+
+def _fit_axes(scene: Scene, samples: dict[str, list[Any]]) -> list[str]:
+    """The bending axes to fit: the plane's (planar), both that have samples (3-D)."""
+    planar_axis = _PLANE_AXIS[scene.plane] if scene.plane else None
+    if planar_axis:
+        if not samples[planar_axis]:
+            raise SceneError(f"no calibration load bends the rod about "
+                             f"{'a2' if planar_axis == 'bend2' else 'a1'}")
+        return [planar_axis]
+    fit_axes = [a for a in ("bend1", "bend2") if samples[a]]
+    missing = [a for a in ("bend1", "bend2") if not samples[a]]
+    if missing and scene.lattice.section[0] != scene.lattice.section[1]:
+        raise SceneError(
+            f"the validation loads are 3-D, but no calibration load bends the rod about "
+            f"{', '.join('a1' if a == 'bend1' else 'a2' for a in missing)} and the section "
+            f"{scene.lattice.section[0]}x{scene.lattice.section[1]} is not square (so the "
+            "law about one axis does not give the other): add such a load or measure "
+            "frames")
+    return fit_axes
+
+
+def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
+        progress: Progress | None = None) -> Fits:
+    """Step 4: fit every estimator of the scene on the calibration samples.
+
+    A fit that fails is recorded (``Fits.failures``) and left out; the output-error law is
+    fitted to the measured shapes, starting from the samples already inverted.
+
+    Raises
+    ------
+    StudyConvergenceError
+        No estimator could be fitted.
+    """
+    from rodlaw.estimators import FitReport
+
+    timer, say = timer or Timer(), progress or _quiet
+    say(f"[3/6] fitting {len(scene.estimators)} estimator(s): {', '.join(scene.estimators)}")
+    fitted: dict[str, dict[str, Any]] = {}
+    reports: dict[str, dict[str, Any]] = {}
+    laws: dict[str, dict[str, Any]] = {}
+    failures: dict[str, str] = {}
+    with timer("fit"):
+        for name in scene.estimators:
+            try:
+                by_axis = {a: _fit_axis(name, scene.odd, cal.samples[a]) for a in cal.fit_axes}
+                laws_axis = {a: est.to_law(warn=False, name=f"{name} ({a})")
+                             for a, (est, _) in by_axis.items()}
+            except (ValueError, RuntimeError, ArithmeticError) as exc:
+                failures[name] = f"{type(exc).__name__}: {exc}"
+                log.error("%s: the fit failed: %s", name, exc)
+                continue
+            fitted[name] = {a: est for a, (est, _) in by_axis.items()}
+            reports[name] = {a: FitReport(name=name, estimator=est, **info)
+                             for a, (est, info) in by_axis.items()}
+            laws[name] = laws_axis
+            for a, (_, info) in by_axis.items():
+                log.info("%s (%s): %s", name, a, info["chosen"])
+    if not fitted:
+        raise StudyConvergenceError(
+            "no estimator could be fitted to the calibration samples: "
+            + "; ".join(f"{n}: {why}" for n, why in failures.items())
+            + "; use other estimators ([estimators] use), more stations or other calibration "
+              "loads")
+    checks = {name: _law_checks(laws[name], {a: r.info() for a, r in reports[name].items()},
+                                cal.samples, list(cal.fit_axes)) for name in fitted}
+    with timer("output_error"):
+        oe_fit, oe_entry = _output_error(scene, cal)
+    gj = _torsion_gj(cal.samples["twist"]) if cal.plane is None else None
+    return Fits(calibration=cal, estimators=fitted, reports=reports, laws=laws,
+                failures=failures, checks=checks, output_error=oe_fit,
+                output_error_entry=oe_entry, torsion_gj=gj)
+
+
+def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
+             progress: Progress | None = None) -> Validation:
+    """Step 5: solve the lattice under each validation load and compare the predictions.
+
+    Raises
+    ------
+    StudyConvergenceError
+        A validation lattice solve did not converge.
+    """
+    timer, say = timer or Timer(), progress or _quiet
+    cal = fits.calibration
+    say(f"[4/6] validating on {len(scene.validation)} load(s): lattice and rod predictions")
+    with timer("lattice"):
+        val_eqs = tuple(_solve_lattice(cal.lattice, ld, _describe_load("validation", i, ld))
+                        for i, ld in enumerate(scene.validation))
+    centerlines = tuple(veq.centerline() for veq in val_eqs)
+    names = fits.names
+    acc = _Accumulator(names)
+    with timer("validate"):
+        rods, torsion_note = _rods(fits)
+        gj = fits.torsion_gj
+        gj_ratio = (gj / cal.reference["EI_interior"]) if gj is not None else 1.0
+        for i, (ld, veq) in enumerate(zip(scene.validation, val_eqs, strict=True)):
+            _validate_load(i, ld, veq, centerlines[i], fits, rods, gj_ratio, acc)
+        for name in names:
+            for row, base in zip(acc.rows[name], acc.baselines, strict=True):
+                best = base["best_uniform"]["centerline_rms_error"]
+                rms = row["centerline_rms_error"]
+                row["ratio_to_best_uniform"] = (rms / best if rms is not None and best
+                                                else None)
+    oe_rows = None
+    if fits.output_error is not None:  # the output-error law against the validation lattices
+        with timer("validate"):
+            oe_rows = _validate_output_error(fits, scene, centerlines, acc)
+    return Validation(equilibria=val_eqs, centerlines=centerlines, predictions=acc.predictions,
+                      rows=acc.rows, own_failures=acc.own_failures, baselines=acc.baselines,
+                      uniform=acc.uniform, output_error_rows=oe_rows, failures=acc.failures,
+                      torsion_note=torsion_note)
+
+
+class _Accumulator:
+    """The validation's results as they are built, load by load."""
+
+    def __init__(self, names: list[str]) -> None:
+        self.predictions: dict[str, list[Any]] = {name: [] for name in names}
+        self.rows: dict[str, list[dict[str, Any]]] = {name: [] for name in names}
+        self.own_failures: dict[str, list[str]] = {name: [] for name in names}
+        self.baselines: list[dict[str, Any]] = []
+        self.uniform: list[Any] = []
+        self.failures: list[str] = []
+
+
+def _rods(fits: Fits) -> tuple[dict[str, Any], str | None]:
+    """The rod of each fitted estimator, and the note when the torsion law is assumed."""
+    from rodlaw.rod import LinearLaw, Rod
+
+    cal = fits.calibration
+    gj = fits.torsion_gj
+    note = None
+    rods = {}
+    for name in fits.names:
+        by_axis = fits.laws[name]
+        law1 = by_axis.get("bend1", by_axis.get("bend2"))
+        law2 = by_axis.get("bend2", by_axis.get("bend1"))
+        ei0 = fits.reports[name][cal.primary].stiffness_at_zero
+        if gj is None and cal.plane is None:
+            note = ("no twist was measured in calibration (measure frames under a load that "
+                    "twists the rod): the torsion law is taken linear with GJ = the bending "
+                    "stiffness at zero; the 3-D predictions rest on that assumption")
+        tors = LinearLaw(gj if gj is not None else
+                         (ei0 if math.isfinite(ei0) and ei0 > 1e-12 else 1e-12))
+        rods[name] = Rod(length=cal.length, bending=(law1, law2), torsion=tors)
+    return rods, note
+
+
+def _none_errors(why: str) -> dict[str, Any]:
+    return {"centerline_rms_error": None, "centerline_max_error": None, "error": why}
+
+
+def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndarray],
+                   fits: Fits, rods: dict[str, Any], gj_ratio: float,
+                   acc: _Accumulator) -> None:
+    """Validation load ``i``: every estimator's prediction, and the uniform baselines."""
+    cal = fits.calibration
+    s, c = sc
+    ei_h = cal.reference["EI_interior"]
+    load_keys = {"force": list(ld.force), "moment": list(ld.moment), "follower": ld.follower}
+    entry: dict[str, Any] = {**load_keys, "lattice": _lattice_summary(veq)}
+    why = _reference_failure(veq)
+    entry["failed"] = why
+    if why is not None:  # nothing to compare with: no prediction, no error reported
+        acc.failures.append(f"validation load {i + 1}: {why}")
+        log.error("validation load %d failed: %s", i + 1, why)
+        entry.update({"model": None, "best_uniform": {"EI": None, "evaluations": 0,
+                                                      **_none_errors(why)},
+                      "homogenized": {"EI": ei_h, **_none_errors(why)}})
+        acc.baselines.append(entry)
+        acc.uniform.append(None)
+        for name in fits.names:
+            acc.rows[name].append({**load_keys, "converged": False,
+                                   "failed": f"the validation failed: {why}",
+                                   "error": f"not predicted: {why}",
+                                   "centerline_rms_error": None,
+                                   "centerline_max_error": None, "tip_error": None})
+            acc.predictions[name].append(None)
+        return
+    for name in fits.names:
+        row: dict[str, Any] = dict(load_keys)
+        sol, err = _stable_prediction(rods[name], ld, s)
+        if sol is None:
+            row.update({"converged": False, "failed": err, "error": err,
+                        "centerline_rms_error": None, "centerline_max_error": None,
+                        "tip_error": None})
+            acc.own_failures[name].append(f"validation load {i + 1} failed: {err}")
+            log.error("%s, validation load %d: the rod prediction failed: %s", name, i + 1,
+                      err)
+        else:
+            e = _centerline_errors(c, sol.positions, cal.length)
+            row.update({"converged": True, "failed": None, "centerline_rms_error": _rms(e),
+                        "centerline_max_error": float(e.max()), "tip_error": float(e[-1]),
+                        "model": sol.model, "method": sol.method, "stable": sol.stable})
+            row.update(_extrapolation(sol, fits.estimators[name], cal.planar_axis))
+        acc.predictions[name].append(sol)
+        acc.rows[name].append(row)
+    acc.uniform.append(_baselines(i, ld, s, c, cal, gj_ratio, entry, acc.failures))
+    acc.baselines.append(entry)
+
+
+def _baselines(i: int, ld: LoadSpec, s: np.ndarray, c: np.ndarray, cal: Calibration,
+               gj_ratio: float, entry: dict[str, Any], failures: list[str]) -> Any:
+    """The best uniform and the homogenized law against load ``i`` (into ``entry``)."""
+    ei_h = cal.reference["EI_interior"]
+    try:
+        base, usol = _best_uniform(ld, s, c, cal.length, ei_h, gj_ratio)
+        hsol, herr = _stable_prediction(_uniform_rod(cal.length, ei_h, gj_ratio * ei_h), ld, s)
+        if hsol is None:
+            raise RuntimeError(f"the homogenized law (EI_interior): {herr}")
+    except (RuntimeError, ValueError) as exc:  # recorded, like a failed prediction
+        failures.append(f"validation load {i + 1}: the uniform-law baseline failed: {exc}")
+        log.error("validation load %d: the uniform-law baseline failed: %s", i + 1, exc)
+        entry.update({"model": None, "best_uniform": {"EI": None, "evaluations": 0,
+                                                      **_none_errors(str(exc))},
+                      "homogenized": {"EI": ei_h, **_none_errors(str(exc))}})
+        return None
+    eh = _centerline_errors(c, hsol.positions, cal.length)
+    entry.update({"model": usol.model, "best_uniform": base,
+                  "homogenized": {"EI": ei_h, "centerline_rms_error": _rms(eh),
+                                  "centerline_max_error": float(eh.max())}})
+    return usol
+
+
+def _validate_output_error(fits: Fits, scene: Scene,
+                           centerlines: tuple[tuple[np.ndarray, np.ndarray], ...],
+                           acc: _Accumulator) -> list[dict[str, Any]]:
+    """The output-error law's prediction of each validation load."""
+    from rodlaw.rod import Rod
+
+    oe_fit, length = fits.output_error, fits.calibration.length
+    rows: list[dict[str, Any]] = []
+    for i, (ld, (s, c), base) in enumerate(zip(scene.validation, centerlines, acc.baselines,
+                                                strict=True)):
+        row: dict[str, Any] = {"force": list(ld.force), "moment": list(ld.moment)}
+        if base["failed"] is not None:
+            row.update({"converged": False, "failed": "the validation failed: "
+                        + base["failed"], "error": f"not predicted: {base['failed']}",
+                        "centerline_rms_error": None, "centerline_max_error": None})
+            rows.append(row)
+            continue
+        sol, err = _stable_prediction(Rod(length=length, bending=(oe_fit.law, oe_fit.law)),
+                                      ld, s)
+        if sol is None:
+            acc.failures.append(f"validation load {i + 1}: the output-error law's "
+                                f"prediction failed: {err}")
+            row.update({"converged": False, "failed": err, "error": err,
+                        "centerline_rms_error": None, "centerline_max_error": None})
+            log.error("output-error law, validation: the rod prediction failed: %s", err)
+        else:
+            e = _centerline_errors(c, sol.positions, length)
+            best = base["best_uniform"]["centerline_rms_error"]
+            row.update({"converged": True, "failed": None, "centerline_rms_error": _rms(e),
+                        "centerline_max_error": float(e.max()),
+                        "ratio_to_best_uniform": _rms(e) / best if best else None})
+        rows.append(row)
+    if not oe_fit.success:
+        acc.failures.append(f"the output-error estimation "
+                            f"({fits.output_error_entry['family']}) did not converge: "
+                            f"{fits.output_error_entry['message']}")
+    return rows
+
+
+def ground_truth(cal: Calibration, fits: Fits, *, timer: Timer | None = None,
+                 progress: Progress | None = None) -> GroundTruth:
+    """Step 6: the inverse's samples and each law against the lattice's own sections
+    (section-frame curvature and section resultants, computed once per calibration load)."""
+    timer, say = timer or Timer(), progress or _quiet
+    say("[5/6] ground truth: inverse samples against the lattice's sections")
+    with timer("ground_truth"):
+        sections = [(*eq.section_curvature(), eq.section_resultants().moment_body)
+                    for eq in cal.equilibria]
+        cells = cal.scene.lattice.cells
+        truth = _ground_truth(sections, list(cal.inverses), list(cal.fit_axes), cells)
+        section_law = {name: _section_law_error(fits.estimators[name][cal.primary], sections,
+                                                cal.primary, cells)
+                       for name in fits.names}
+    return GroundTruth(truth=truth, section_law=section_law)
+
+
+def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
+    """``metrics["selected"]`` (:func:`rodlaw.estimators.select` with the study's rule): a
+    failed fit or validation prediction, EI(0) <= 0 or a non-monotone law excludes."""
+    from rodlaw.estimators import DEFAULT_RULE, select
+
+    cal = fits.calibration
+    exclusions = {name: [f"the fit failed: {why}"] for name, why in fits.failures.items()}
+    for name in fits.names:
+        exclusions[name] = fits.checks[name]["excluded"] + [
+            f"its prediction of {_short_error(why)} (the validation rows hold the whole "
+            "message)" if len(why) > 200 else f"its prediction of {why}"
+            for why in val.own_failures[name]]
+    reports = {name: fits.reports[name][cal.primary] for name in fits.names}
+    selected = select(reports, rule=DEFAULT_RULE, exclusions=exclusions,
+                      order=list(cal.scene.estimators))
+    if selected["estimator"] is None:
+        log.error("no estimator selected: every candidate was excluded")
+    else:
+        for cand in selected["candidates"]:
+            if cand["excluded"]:
+                log.warning("%s is excluded from the selection: %s", cand["estimator"],
+                            cand["excluded"])
+    return selected
+
+
+def _estimator_entry(name: str, fits: Fits, val: Validation, truth: GroundTruth
+                     ) -> dict[str, Any]:
+    cal = fits.calibration
+    info = fits.reports[name][cal.primary].info()
+    entry = {k: info[k] for k in ("stiffness_at_zero", "law_rms_residual", "complexity",
+                                  "chosen")}
+    entry["relative_to_EI_interior"] = (info["stiffness_at_zero"]
+                                        / cal.reference["EI_interior"] - 1.0)
+    entry.update({k: info[k] for k in ("cv_error", "cv_std_error", "n_coefficients",
+                                       "fitted_range", "options", "n_samples")})
+    entry["section_law_rms_error"] = truth.section_law[name]
+    entry["fitted_axes"] = list(cal.fit_axes)
+    if len(cal.fit_axes) > 1:
+        entry["axes"] = {a: r.info() for a, r in fits.reports[name].items()}
+    elif cal.plane is None:  # 3-D with one axis calibrated (square section, checked above)
+        other = "bend1" if cal.fit_axes[0] == "bend2" else "bend2"
+        entry["axes_note"] = (f"only {cal.fit_axes[0]} was calibrated: the {other} law is the "
+                              "same law (square section)")
+    entry["law_check"] = fits.checks[name]["law_check"]
+    entry["validation"] = val.rows[name]
+    return entry
+
+
+def to_metrics(cal: Calibration, fits: Fits, val: Validation, truth: GroundTruth
+               ) -> dict[str, Any]:
+    """The content of ``metrics.json`` (DESIGN.md schema; ``timings`` filled on writing)."""
+    scene = cal.scene
+    selected = select_estimator(fits, val)
+    failures = list(val.failures)
+    if selected["estimator"] is None:
+        failures.append("every estimator was excluded from the selection (see "
+                        "selected.candidates): no law is selected")
+    models = sorted({row["model"] for rows in val.rows.values() for row in rows
+                     if row.get("model")} | {b["model"] for b in val.baselines if b["model"]})
+    oe_entry = dict(fits.output_error_entry)
+    if val.output_error_rows is not None:
+        oe_entry["validation"] = val.output_error_rows
+    gj = fits.torsion_gj
+    versions = _versions()
+    return {
+        "rodlaw_version": versions["rodlaw-study"], "versions": versions,
+        "scene": scene.to_dict(), "scene_source": scene.source,
+        "model": ("planar" if cal.plane else "3d"), "models": models, "plane": cal.plane,
+        "reference": cal.reference,
+        "estimators": {name: _estimator_entry(name, fits, val, truth) for name in fits.names},
+        "selected": selected,
+        "validation": val.baselines,
+        "calibration": [{**ld.to_dict(), "lattice": _lattice_summary(eq),
+                         "inverse": {"model": inv.model, "method": inv.method,
+                                     "stations": int(np.size(inv.s))}}
+                        for ld, eq, inv in zip(scene.calibration, cal.equilibria, cal.inverses,
+                                               strict=True)],
+        "ground_truth": truth.truth,
+        "output_error": oe_entry,
+        "torsion": ({"GJ": gj, "source": "twist samples" if gj is not None else "assumed",
+                     "note": val.torsion_note} if cal.plane is None else None),
+        "tolerances": {"lattice_rtol": 1e-10, "rod_rtol": ROD_RTOL, "rod_atol": ROD_ATOL,
+                       "uniform_xtol": UNIFORM_XTOL, "inverse_method": INVERSE_METHOD,
+                       "noise_seed": scene.measurement.seed,
+                       "max_centerline_stretch": MAX_CENTERLINE_STRETCH},
+        "converged": not failures,
+        "failures": failures,
+        "timings": {},
+    }
+
+
+def compute_study(scene: Scene, *, timer: Timer | None = None, progress: Progress | None = None,
+                  on_fit: Callable[[Calibration, Fits], None] | None = None) -> Study:
+    """Steps 1-6 in this process, nothing written (``on_fit`` is called after the fits)."""
+    timer = timer or Timer()
+    cal = calibrate(scene, timer=timer, progress=progress)
+    fits = fit(cal, scene, timer=timer, progress=progress)
+    if on_fit is not None:
+        on_fit(cal, fits)
+    val = validate(fits, scene, timer=timer, progress=progress)
+    truth = ground_truth(cal, fits, timer=timer, progress=progress)
+    return Study(scene, cal, fits, val, truth, to_metrics(cal, fits, val, truth))
+
+
+def _compute(scene: Scene, timer: Timer, say: Progress,
+             on_fit: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
+    """The former step function's dict (kept for tests written against it; use
+    :func:`compute_study`)."""
+    study = compute_study(scene, timer=timer, progress=say)
+    cal, fits, val = study.calibration, study.fits, study.validation
+    return {"scene": scene, "metrics": study.metrics, "lattice": cal.lattice,
+            "calibration": list(cal.equilibria), "validation": list(val.equilibria),
+            "inverses": list(cal.inverses), "measured": list(cal.measured),
+            "estimators": fits.estimators, "predictions": val.predictions,
+            "uniform": val.uniform, "fit_axes": list(cal.fit_axes), "primary": cal.primary,
+            "timer": timer, "study": study}
+
+
+_Timer = Timer  # the former private name (tests written against it)
+
+
+def _select(est_metrics: dict[str, Any], exclusions: dict[str, list[str]],
+            order: list[str]) -> dict[str, Any]:
+    """:func:`rodlaw.estimators.select` over metrics entries (kept for tests written against
+    it)."""
+    from rodlaw.estimators import DEFAULT_RULE, select
+
+    return select(est_metrics, rule=DEFAULT_RULE, exclusions=exclusions, order=order)
 
 
 # ----------------------------------------------------------------------------- the study
@@ -646,6 +1207,7 @@ def _check_out(final: Path) -> None:
         raise ValueError(
             f"out {str(final)!r} is a folder that does not hold a previous rodlaw study "
             "(no metrics.json): it would be replaced, so choose another --out or empty it")
+
 
 
 def run_study(scene: Scene | str | os.PathLike[str], out: str | os.PathLike[str] | None = None,
@@ -686,47 +1248,42 @@ def run_study(scene: Scene | str | os.PathLike[str], out: str | os.PathLike[str]
 
     Notes
     -----
-    Selection (``metrics["selected"]``) never picks an estimator whose fit or any validation
-    prediction failed, whose stiffness at zero is not positive, or whose law is not monotone
-    on its fitted range unless the calibration samples show that maximum (a kink); each
-    candidate says why it was excluded. With none left, ``selected.estimator`` is None and the
-    study failed (``converged`` False; the outputs are still written).
+    Selection (``metrics["selected"]``, :func:`select_estimator`) never picks an estimator
+    whose fit or any validation prediction failed, whose stiffness at zero is not positive,
+    or whose law is not monotone on its fitted range unless the calibration samples show that
+    maximum (a kink); each candidate says why it was excluded. With none left,
+    ``selected.estimator`` is None and the study failed (``converged`` False; the outputs are
+    still written).
     """
-    from .report import ChartWorker, Staging, law_job, write_outputs
+    from .report import StudyOutput
 
-    t_start = time.perf_counter()
-    charts = ChartWorker()  # imports matplotlib in a helper process while the study computes
-    try:
-        if not isinstance(scene, Scene):
-            scene = load_scene(scene)
-        final = Path(os.path.abspath(out if out is not None else
-                                     Path("rodlaw-out") / scene.name))
-        _check_out(final)
-        say = progress or (lambda msg: log.info("%s", msg))
-        timer = _Timer()
-        staging = Staging(final)
-        try:
-            def fitted(partial: dict[str, Any]) -> None:  # the law chart, while validating
-                if charts.info["process"]:
-                    charts.submit([law_job(partial, staging.tmp)])
-                    partial["law_chart_submitted"] = True
-
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                state = _compute(scene, timer, say, on_fit=fitted)
-            state["metrics"]["warnings"] = _sort_warnings(caught)
-        except BaseException:
-            staging.discard()
-            raise
-        files, metrics = write_outputs(state, staging, render=render, timer=timer,
-                                       progress=say, t_start=t_start, charts=charts)
-    finally:
-        charts.close()
-    say(f"done in {time.perf_counter() - t_start:.2f} s: {final / 'report.md'}")
-    return StudyResult(metrics=metrics, out=final, scene=scene,
+    t_start, timer, say = time.perf_counter(), Timer(), progress or _quiet
+    with StudyOutput(render=render) as output:  # the chart helper starts with the study
+        scene = scene if isinstance(scene, Scene) else load_scene(scene)
+        output.stage(_final_folder(scene, out))  # checked before any work
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            cal = calibrate(scene, timer=timer, progress=say)
+            fits = fit(cal, scene, timer=timer, progress=say)
+            output.law_chart(cal, fits)  # drawn by the helper while the study validates
+            val = validate(fits, scene, timer=timer, progress=say)
+            truth = ground_truth(cal, fits, timer=timer, progress=say)
+            metrics = to_metrics(cal, fits, val, truth)
+        metrics["warnings"] = _sort_warnings(caught)
+        study = Study(scene, cal, fits, val, truth, metrics)
+        files, metrics = output.write(study, timer=timer, progress=say, t_start=t_start)
+    say(f"done in {time.perf_counter() - t_start:.2f} s: {output.final / 'report.md'}")
+    return StudyResult(metrics=metrics, out=output.final, scene=scene,
                        converged=bool(metrics["converged"]), files=files,
-                       calibration=state["calibration"], validation=state["validation"],
-                       estimators=state["estimators"], predictions=state["predictions"])
+                       calibration=list(cal.equilibria), validation=list(val.equilibria),
+                       estimators=fits.estimators, predictions=val.predictions, study=study)
+
+
+def _final_folder(scene: Scene, out: str | os.PathLike[str] | None) -> Path:
+    """The absolute output folder, checked (:func:`_check_out`)."""
+    final = Path(os.path.abspath(out if out is not None else Path("rodlaw-out") / scene.name))
+    _check_out(final)
+    return final
 
 
 def _sort_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
@@ -743,392 +1300,3 @@ def _sort_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
     return notes
 
 
-def _compute(scene: Scene, timer: _Timer, say: Progress,
-             on_fit: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
-    """Steps 1-6; ``on_fit`` gets the partial state (scene, inverses, estimators, primary)."""
-    from rodlaw.lattice import stiffness_references
-
-    n_cal, n_val = len(scene.calibration), len(scene.validation)
-    plane = scene.plane
-    planar_axis = _PLANE_AXIS[plane] if plane else None
-    ref_axis = "a1" if planar_axis == "bend1" else "a2"
-
-    # 1. the lattice under the calibration loads, and its stiffness references
-    say(f"[1/6] lattice: {scene.lattice.cells} cells of {scene.lattice.section[0]}x"
-        f"{scene.lattice.section[1]}, {n_cal} calibration load(s)")
-    with timer("lattice"):
-        lattice = scene.lattice.build()
-        length = float(lattice.length)
-        reference = {k: float(v) for k, v in stiffness_references(lattice, axis=ref_axis).items()}
-        reference["axis"] = ref_axis
-        if plane is None and scene.lattice.section[0] != scene.lattice.section[1]:
-            other = "a1" if ref_axis == "a2" else "a2"
-            reference[other] = {k: float(v) for k, v in
-                                stiffness_references(lattice, axis=other).items()}
-        cal_eqs = []
-        for i, ld in enumerate(scene.calibration):
-            what = _describe_load("calibration", i, ld)
-            eq = _solve_lattice(lattice, ld, what)
-            stretch = _centerline_stretch(eq)
-            if abs(stretch) > MAX_CENTERLINE_STRETCH:
-                raise CalibrationShapeError(
-                    f"{what}: {_stretch_text(stretch)} (the paper's case 1: 0.04%), so the law "
-                    "fitted to this shape would be wrong and it is not fitted; use a smaller "
-                    f"calibration load (|centerline stretch| <= {100 * MAX_CENTERLINE_STRETCH:g}% "
-                    "of L)")
-            cal_eqs.append(eq)
-
-    # 2-3. measure and invert
-    say(f"[2/6] measuring {n_cal} shape(s) (noise {scene.measurement.noise:g}, "
-        f"{'with' if scene.measurement.frames else 'no'} section frames) and inverting them")
-    rng = np.random.default_rng(scene.measurement.seed)
-    with timer("inverse"):
-        measured = [_measure(eq, ld, scene, rng) for eq, ld in
-                    zip(cal_eqs, scene.calibration, strict=True)]
-        inverses = []
-        for i, m in enumerate(measured):
-            try:
-                inverses.append(_invert(m, scene.measurement.noise))
-            except ValueError as exc:
-                raise CalibrationShapeError(
-                    f"{_describe_load('calibration', i, scene.calibration[i])}: the lattice "
-                    f"was solved, but the inverse cannot invert its measured shape: {exc}"
-                    f"{_inverse_hint(scene)}") from exc
-
-    # which laws: the plane's bending axis (planar), both bending axes and torsion (3-D)
-    s_min = scene.clamp_cells * scene.lattice.spacing
-    samples = {axis: [_trim(inv.axes[axis], s_min) for inv in inverses if axis in inv.axes]
-               for axis in ("bend1", "bend2", "twist")}
-    square = scene.lattice.section[0] == scene.lattice.section[1]
-    if planar_axis:
-        fit_axes = [planar_axis]
-        if not samples[planar_axis]:
-            raise SceneError(f"no calibration load bends the rod about "
-                             f"{'a2' if planar_axis == 'bend2' else 'a1'}")
-    else:
-        fit_axes = [a for a in ("bend1", "bend2") if samples[a]]
-        missing = [a for a in ("bend1", "bend2") if not samples[a]]
-        if missing and not square:
-            raise SceneError(
-                f"the validation loads are 3-D, but no calibration load bends the rod about "
-                f"{', '.join('a1' if a == 'bend1' else 'a2' for a in missing)} and the section "
-                f"{scene.lattice.section[0]}x{scene.lattice.section[1]} is not square (so the "
-                "law about one axis does not give the other): add such a load or measure "
-                "frames")
-
-    # 4. fit every estimator (a fit that fails is recorded and left out of the study)
-    say(f"[3/6] fitting {len(scene.estimators)} estimator(s): {', '.join(scene.estimators)}")
-    fitted: dict[str, dict[str, Any]] = {}
-    infos: dict[str, dict[str, dict[str, Any]]] = {}
-    bend_laws: dict[str, dict[str, Any]] = {}
-    fit_failures: dict[str, str] = {}
-    with timer("fit"):
-        for name in scene.estimators:
-            try:
-                by_axis, info_axis = {}, {}
-                for axis in fit_axes:
-                    by_axis[axis], info_axis[axis] = _fit_axis(name, scene.odd, samples[axis])
-                laws_axis = {a: by_axis[a].to_law(warn=False, name=f"{name} ({a})")
-                             for a in fit_axes}
-            except (ValueError, RuntimeError, ArithmeticError) as exc:
-                fit_failures[name] = f"{type(exc).__name__}: {exc}"
-                log.error("%s: the fit failed: %s", name, exc)
-                continue
-            fitted[name], infos[name], bend_laws[name] = by_axis, info_axis, laws_axis
-            for axis in fit_axes:
-                log.info("%s (%s): %s", name, axis, info_axis[axis]["chosen"])
-    if not fitted:
-        raise StudyConvergenceError(
-            "no estimator could be fitted to the calibration samples: "
-            + "; ".join(f"{n}: {why}" for n, why in fit_failures.items())
-            + "; use other estimators ([estimators] use), more stations or other calibration "
-              "loads")
-    names = list(fitted)
-    checks = {name: _law_checks(bend_laws[name], infos[name], samples, fit_axes)
-              for name in names}
-    primary = planar_axis or ("bend2" if "bend2" in fit_axes else "bend1")
-    with timer("output_error"):
-        oe_fit, oe_entry = _output_error(scene, measured, plane, reference)
-    gj = _torsion_gj(samples["twist"]) if plane is None else None
-    partial: dict[str, Any] = {"scene": scene, "inverses": inverses, "estimators": fitted,
-                               "primary": primary}
-    if on_fit is not None:
-        on_fit(partial)
-
-    # 5. validate
-    say(f"[4/6] validating on {n_val} load(s): lattice and rod predictions")
-    val_eqs = []
-    with timer("lattice"):
-        for i, ld in enumerate(scene.validation):
-            val_eqs.append(_solve_lattice(lattice, ld, _describe_load("validation", i, ld)))
-    predictions: dict[str, list[Any]] = {name: [] for name in names}
-    val_rows: dict[str, list[dict[str, Any]]] = {name: [] for name in names}
-    #: per estimator, its own failed predictions (a failed validation reference is not one)
-    own_failures: dict[str, list[str]] = {name: [] for name in names}
-    baselines: list[dict[str, Any]] = []
-    uniform_sols: list[Any] = []
-    failures: list[str] = []  # why the study failed (empty: it did not)
-    torsion_note = None
-    with timer("validate"):
-        from rodlaw.rod import LinearLaw, Rod
-
-        laws = {}
-        for name in names:
-            by_axis = bend_laws[name]
-            law1 = by_axis.get("bend1", by_axis.get("bend2"))
-            law2 = by_axis.get("bend2", by_axis.get("bend1"))
-            ei0 = infos[name][primary]["stiffness_at_zero"]
-            if gj is None and plane is None:
-                torsion_note = ("no twist was measured in calibration (measure frames under a "
-                                "load that twists the rod): the torsion law is taken linear "
-                                "with GJ = the bending stiffness at zero; the 3-D predictions "
-                                "rest on that assumption")
-            tors = LinearLaw(gj if gj is not None else
-                             (ei0 if math.isfinite(ei0) and ei0 > 1e-12 else 1e-12))
-            laws[name] = Rod(length=length, bending=(law1, law2), torsion=tors)
-        gj_ratio = (gj / reference["EI_interior"]) if gj is not None else 1.0
-        ei_h = reference["EI_interior"]
-        for i, (ld, veq) in enumerate(zip(scene.validation, val_eqs, strict=True)):
-            s, c = veq.centerline()
-            load_keys = {"force": list(ld.force), "moment": list(ld.moment),
-                         "follower": ld.follower}
-            entry: dict[str, Any] = {**load_keys, "lattice": _lattice_summary(veq)}
-            why = _reference_failure(veq)
-            entry["failed"] = why
-            if why is not None:  # nothing to compare with: no prediction, no error reported
-                failures.append(f"validation load {i + 1}: {why}")
-                log.error("validation load %d failed: %s", i + 1, why)
-                none = {"centerline_rms_error": None, "centerline_max_error": None,
-                        "error": why}
-                entry.update({"model": None, "best_uniform": {"EI": None, "evaluations": 0,
-                                                              **none},
-                              "homogenized": {"EI": ei_h, **none}})
-                baselines.append(entry)
-                uniform_sols.append(None)
-                for name in names:
-                    val_rows[name].append({**load_keys, "converged": False,
-                                           "failed": f"the validation failed: {why}",
-                                           "error": f"not predicted: {why}",
-                                           "centerline_rms_error": None,
-                                           "centerline_max_error": None, "tip_error": None})
-                    predictions[name].append(None)
-                continue
-            for name in names:
-                row: dict[str, Any] = dict(load_keys)
-                sol, err = _stable_prediction(laws[name], ld, s)
-                if sol is None:
-                    row.update({"converged": False, "failed": err, "error": err,
-                                "centerline_rms_error": None, "centerline_max_error": None,
-                                "tip_error": None})
-                    own_failures[name].append(f"validation load {i + 1} failed: {err}")
-                    log.error("%s, validation load %d: the rod prediction failed: %s", name,
-                              i + 1, err)
-                else:
-                    e = _centerline_errors(c, sol.positions, length)
-                    row.update({"converged": True, "failed": None,
-                                "centerline_rms_error": _rms(e),
-                                "centerline_max_error": float(e.max()),
-                                "tip_error": float(e[-1]), "model": sol.model,
-                                "method": sol.method, "stable": sol.stable})
-                    row.update(_extrapolation(sol, fitted[name], planar_axis))
-                predictions[name].append(sol)
-                val_rows[name].append(row)
-            try:
-                base, usol = _best_uniform(ld, s, c, length, ei_h, gj_ratio)
-                hsol, herr = _stable_prediction(_uniform_rod(length, ei_h, gj_ratio * ei_h),
-                                                ld, s)
-                if hsol is None:
-                    raise RuntimeError(f"the homogenized law (EI_interior): {herr}")
-            except (RuntimeError, ValueError) as exc:  # recorded, like a failed prediction
-                failures.append(f"validation load {i + 1}: the uniform-law baseline failed: "
-                                f"{exc}")
-                log.error("validation load %d: the uniform-law baseline failed: %s", i + 1, exc)
-                usol = None
-                none = {"centerline_rms_error": None, "centerline_max_error": None,
-                        "error": str(exc)}
-                entry.update({"model": None, "best_uniform": {"EI": None, "evaluations": 0,
-                                                              **none},
-                              "homogenized": {"EI": ei_h, **none}})
-            else:
-                eh = _centerline_errors(c, hsol.positions, length)
-                entry.update({"model": usol.model, "best_uniform": base,
-                              "homogenized": {"EI": ei_h, "centerline_rms_error": _rms(eh),
-                                              "centerline_max_error": float(eh.max())}})
-            baselines.append(entry)
-            uniform_sols.append(usol)
-        for name in names:
-            for row, base in zip(val_rows[name], baselines, strict=True):
-                best = base["best_uniform"]["centerline_rms_error"]
-                rms = row["centerline_rms_error"]
-                row["ratio_to_best_uniform"] = (rms / best if rms is not None and best
-                                                else None)
-
-    if oe_fit is not None:  # the output-error law against the validation lattices
-        rows: list[dict[str, Any]] = []
-        with timer("validate"):
-            for i, (ld, veq, base) in enumerate(zip(scene.validation, val_eqs, baselines,
-                                                    strict=True)):
-                s, c = veq.centerline()
-                row = {"force": list(ld.force), "moment": list(ld.moment)}
-                if base["failed"] is not None:
-                    row.update({"converged": False, "failed": "the validation failed: "
-                                + base["failed"], "error": f"not predicted: {base['failed']}",
-                                "centerline_rms_error": None, "centerline_max_error": None})
-                    rows.append(row)
-                    continue
-                sol, err = _stable_prediction(Rod(length=length,
-                                                  bending=(oe_fit.law, oe_fit.law)), ld, s)
-                if sol is None:
-                    failures.append(f"validation load {i + 1}: the output-error law's "
-                                    f"prediction failed: {err}")
-                    row.update({"converged": False, "failed": err, "error": err,
-                                "centerline_rms_error": None, "centerline_max_error": None})
-                    log.error("output-error law, validation: the rod prediction failed: %s",
-                              err)
-                else:
-                    e = _centerline_errors(c, sol.positions, length)
-                    best = base["best_uniform"]["centerline_rms_error"]
-                    row.update({"converged": True, "failed": None,
-                                "centerline_rms_error": _rms(e),
-                                "centerline_max_error": float(e.max()),
-                                "ratio_to_best_uniform": _rms(e) / best if best else None})
-                rows.append(row)
-        oe_entry["validation"] = rows
-        if not oe_fit.success:
-            failures.append(f"the output-error estimation ({oe_entry['family']}) did not "
-                            f"converge: {oe_entry['message']}")
-
-    # 6. ground truth
-    say("[5/6] ground truth: inverse samples against the lattice's sections")
-    with timer("ground_truth"):
-        truth = _ground_truth(cal_eqs, inverses, fit_axes, scene.lattice.cells)
-        section_law = {name: _section_law_error(fitted[name][primary], cal_eqs, primary,
-                                                scene.lattice.cells)
-                       for name in names}
-
-    models = sorted({row["model"] for rows in val_rows.values() for row in rows
-                     if row.get("model")} | {b["model"] for b in baselines if b["model"]})
-    est_metrics: dict[str, Any] = {}
-    for name in names:
-        info = infos[name][primary]
-        entry = {k: info[k] for k in ("stiffness_at_zero", "law_rms_residual", "complexity",
-                                      "chosen")}
-        entry["relative_to_EI_interior"] = (info["stiffness_at_zero"]
-                                            / reference["EI_interior"] - 1.0)
-        entry.update({k: info[k] for k in ("cv_error", "fitted_range", "options",
-                                           "n_samples")})
-        entry["section_law_rms_error"] = section_law[name]
-        entry["fitted_axes"] = list(fit_axes)
-        if len(fit_axes) > 1:
-            entry["axes"] = infos[name]
-        elif plane is None:  # 3-D with one axis calibrated (square section, checked above)
-            other = "bend1" if fit_axes[0] == "bend2" else "bend2"
-            entry["axes_note"] = (f"only {fit_axes[0]} was calibrated: the {other} law is the "
-                                  "same law (square section)")
-        entry["law_check"] = checks[name]["law_check"]
-        entry["validation"] = val_rows[name]
-        est_metrics[name] = entry
-    exclusions = {name: [f"the fit failed: {why}"] for name, why in fit_failures.items()}
-    for name in names:
-        exclusions[name] = checks[name]["excluded"] + [
-            f"its prediction of {_short_error(why)} (the validation rows hold the whole "
-            "message)" if len(why) > 200 else f"its prediction of {why}"
-            for why in own_failures[name]]
-    selected = _select(est_metrics, exclusions, list(scene.estimators))
-    if selected["estimator"] is None:
-        failures.append("every estimator was excluded from the selection (see "
-                        "selected.candidates): no law is selected")
-        log.error("no estimator selected: every candidate was excluded")
-    else:
-        for cand in selected["candidates"]:
-            if cand["excluded"]:
-                log.warning("%s is excluded from the selection: %s", cand["estimator"],
-                            cand["excluded"])
-    converged = not failures
-    metrics: dict[str, Any] = {
-        "rodlaw_version": _versions()["rodlaw-study"],
-        "versions": _versions(),
-        "scene": scene.to_dict(),
-        "scene_source": scene.source,
-        "model": ("planar" if plane else "3d"),
-        "models": models,
-        "plane": plane,
-        "reference": reference,
-        "estimators": est_metrics,
-        "selected": selected,
-        "validation": baselines,
-        "calibration": [{**ld.to_dict(), "lattice": _lattice_summary(eq),
-                         "inverse": {"model": inv.model, "method": inv.method,
-                                     "stations": int(np.size(inv.s))}}
-                        for ld, eq, inv in zip(scene.calibration, cal_eqs, inverses,
-                                               strict=True)],
-        "ground_truth": truth,
-        "output_error": oe_entry,
-        "torsion": ({"GJ": gj, "source": "twist samples" if gj is not None else "assumed",
-                     "note": torsion_note} if plane is None else None),
-        "tolerances": {"lattice_rtol": 1e-10, "rod_rtol": ROD_RTOL, "rod_atol": ROD_ATOL,
-                       "uniform_xtol": UNIFORM_XTOL, "inverse_method": INVERSE_METHOD,
-                       "noise_seed": scene.measurement.seed,
-                       "max_centerline_stretch": MAX_CENTERLINE_STRETCH},
-        "converged": converged,
-        "failures": failures,
-        "timings": {},
-    }
-    return {"scene": scene, "metrics": metrics, "lattice": lattice, "calibration": cal_eqs,
-            "validation": val_eqs, "inverses": inverses, "measured": measured,
-            "estimators": fitted, "predictions": predictions, "uniform": uniform_sols,
-            "fit_axes": fit_axes, "primary": primary, "timer": timer,
-            "law_chart_submitted": bool(partial.get("law_chart_submitted"))}
-
-
-def _select(est_metrics: dict[str, Any], exclusions: dict[str, list[str]],
-            order: list[str]) -> dict[str, Any]:
-    """The estimator whose chosen basis has the smallest grouped-CV error (calibration only),
-    among those not excluded.
-
-    Parameters
-    ----------
-    est_metrics : dict
-        The ``estimators`` entry of the metrics (fitted estimators only).
-    exclusions : dict of str to list of str
-        Per estimator (fitted or not), why it may not be selected (empty: it may).
-    order : list of str
-        The scene's estimators, in order (the candidates' order).
-
-    Returns
-    -------
-    dict
-        ``{"estimator", "chosen", "by", "score", "candidates": [{"estimator", "chosen",
-        "score", "excluded"}]}``; ``estimator`` is None (and ``chosen`` ``"none"``) when every
-        candidate is excluded.
-    """
-    eligible = [n for n in order if n in est_metrics and not exclusions.get(n)]
-    use_cv = any(_finite_or_none(est_metrics[n]["cv_error"]) is not None for n in eligible)
-    if use_cv:
-        by = "smallest cross-validation error of its chosen basis (calibration data only)"
-        key = "cv_error"
-    else:
-        by = "smallest law RMS residual on the calibration samples (no CV error available)"
-        key = "law_rms_residual"
-    candidates = []
-    for n in order:
-        e = est_metrics.get(n)
-        score = _finite_or_none(e[key]) if e is not None else None
-        why = list(exclusions.get(n, []))
-        if e is not None and not why and score is None:
-            why.append(f"no {'cross-validation error' if use_cv else 'law RMS residual'} "
-                       "(the selection rule needs one)")
-        candidates.append({"estimator": n, "chosen": e["chosen"] if e is not None else None,
-                           "score": score, "excluded": "; ".join(why) or None})
-    ok = [c for c in candidates if c["excluded"] is None]
-    if not ok:
-        return {"estimator": None, "chosen": "none", "by": by, "score": None,
-                "candidates": candidates,
-                "note": "every candidate was excluded (see candidates[].excluded)"}
-    best = min(ok, key=lambda c: c["score"])
-    return {"estimator": best["estimator"], "chosen": best["chosen"], "by": by,
-            "score": best["score"], "candidates": candidates}
-
-
-def _finite_or_none(value: Any) -> float | None:
-    return float(value) if value is not None and math.isfinite(value) else None

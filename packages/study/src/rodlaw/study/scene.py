@@ -77,7 +77,6 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BUILTIN_SCENES",
-    "DEFAULT_ESTIMATORS",
     "MAX_MAGNITUDE",
     "MIN_MAGNITUDE",
     "MIN_STATIONS",
@@ -91,8 +90,22 @@ __all__ = [
     "station_counts",
 ]
 
-#: Estimators of a scene that names none: the four built-ins.
-DEFAULT_ESTIMATORS: tuple[str, ...] = ("sinusoidal", "polynomial", "spline", "ridge")
+def _estimator_defaults() -> tuple[tuple[str, ...], bool]:
+    """The shared defaults of the fit-and-select service: (candidates, odd), imported when
+    first needed (importing rodlaw.study stays light)."""
+    from rodlaw.estimators.service import DEFAULT_CANDIDATES, DEFAULT_ODD
+
+    return tuple(DEFAULT_CANDIDATES), DEFAULT_ODD
+
+
+_LAZY = ("DEFAULT_ESTIMATORS",)  # module __getattr__
+__all__ += _LAZY
+
+
+def __getattr__(name: str) -> Any:
+    if name == "DEFAULT_ESTIMATORS":  # :data:`rodlaw.estimators.DEFAULT_CANDIDATES`
+        return _estimator_defaults()[0]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 #: Spring families of ``[lattice] stiffness`` (rodlaw.lattice.FAMILIES).
 _FAMILIES: tuple[str, ...] = ("axial", "transverse", "diagonal")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
@@ -379,10 +392,12 @@ class Scene:
         At least one: the estimated laws must predict the lattice under these.
     measurement : MeasurementSpec
     estimators : tuple of str
-        Registered estimator names (default the four built-ins), no repeats.
+        Registered estimator names, no repeats (default None: the four built-ins, the
+        candidates every command shares, :data:`rodlaw.estimators.DEFAULT_CANDIDATES`).
     odd : bool
         Fit odd laws ``Q(-kappa) = -Q(kappa)`` (the lattice's section is symmetric about
-        both principal planes), for the estimators whose factory takes ``odd``.
+        both principal planes), for the estimators whose factory takes ``odd`` (default None:
+        :data:`rodlaw.estimators.DEFAULT_ODD`, true).
     clamp_cells : int
         Samples at arc length ``s < clamp_cells * spacing`` are left out of the fits (default
         0: all). The clamp is a boundary layer of the lattice, and the section-frame
@@ -404,8 +419,8 @@ class Scene:
     calibration: tuple[LoadSpec, ...] = ()
     validation: tuple[LoadSpec, ...] = ()
     measurement: MeasurementSpec = field(default_factory=MeasurementSpec)
-    estimators: tuple[str, ...] = DEFAULT_ESTIMATORS
-    odd: bool = True
+    estimators: tuple[str, ...] = None  # type: ignore[assignment]  # None: the shared default
+    odd: bool = None  # type: ignore[assignment]  # None: the shared default
     clamp_cells: int = 0
     output_error: str = "linear"
     source: str = field(default="python", compare=False)
@@ -426,7 +441,8 @@ class Scene:
             if not all(isinstance(x, LoadSpec) for x in loads):
                 raise SceneError(f"{attr} must hold LoadSpec objects")
             object.__setattr__(self, attr, loads)
-        names = tuple(self.estimators)
+        default_names, default_odd = _estimator_defaults()
+        names = tuple(default_names if self.estimators is None else self.estimators)
         if not names:
             raise SceneError("[estimators] use must name at least one estimator")
         if not all(isinstance(n, str) for n in names):
@@ -436,7 +452,8 @@ class Scene:
             raise SceneError(f"[estimators] use names {', '.join(map(repr, repeated))} more "
                              "than once")
         object.__setattr__(self, "estimators", names)
-        object.__setattr__(self, "odd", _boolean(self.odd, "[estimators] odd"))
+        object.__setattr__(self, "odd", _boolean(default_odd if self.odd is None else self.odd,
+                                                 "[estimators] odd"))
         cc = _integer(self.clamp_cells, "[estimators] clamp_cells", 0)
         if cc > self.lattice.cells - 5:
             raise SceneError(f"[estimators] clamp_cells must be in [0, {self.lattice.cells - 5}] "
@@ -658,7 +675,7 @@ def _parse_scene(data: Mapping[str, Any], *, name: str | None, source: str,
     measurement = MeasurementSpec(**meas)
     est = _table(data.get("estimators", {}), "estimators")
     _check_keys(est, _ESTIMATORS, "estimators")
-    use = est.get("use", list(DEFAULT_ESTIMATORS))
+    use = est.get("use", list(_estimator_defaults()[0]))
     if isinstance(use, str) or not isinstance(use, Sequence):
         raise SceneError(f"[estimators] use must be a list of estimator names, got {use!r}")
     if not all(isinstance(u, str) for u in use):
@@ -667,7 +684,7 @@ def _parse_scene(data: Mapping[str, Any], *, name: str | None, source: str,
         _check_estimator_names(use)
     return Scene(name=scene_name, lattice=lattice, calibration=calibration,
                  validation=validation, measurement=measurement, estimators=tuple(use),
-                 odd=est.get("odd", True), clamp_cells=est.get("clamp_cells", 0),
+                 odd=est.get("odd"), clamp_cells=est.get("clamp_cells", 0),
                  output_error=est.get("output_error", "linear"),
                  source=source)
 

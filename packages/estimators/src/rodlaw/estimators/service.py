@@ -1,0 +1,382 @@
+"""One fit-and-select service: the same samples give the same law from every command.
+
+``rodlaw study``, ``rodlaw estimate`` and ``rodlaw bench`` all fit a law through
+:func:`fit_named` and pick one through :func:`select`, with the defaults written here once:
+
+* :data:`DEFAULT_ODD` -- odd laws ``Q(-kappa) = -Q(kappa)`` for the estimators whose factory
+  takes ``odd`` (a section symmetric about its principal planes);
+* :data:`DEFAULT_CANDIDATES` -- the built-in estimators, in this order;
+* :data:`DEFAULT_RULE` -- the selection rule (:data:`RULES` lists them, each with the words
+  written as ``selected.by``).
+
+A candidate is excluded from the selection (``candidates[].excluded`` says why) when its fit
+failed, its stiffness at zero is not positive, or its law is not monotone on its fitted range
+unless the samples show that maximum (a kink, :func:`law_check`); a caller may add its own
+reasons (e.g. a failed validation prediction).
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+__all__ = ["DEFAULT_CANDIDATES", "DEFAULT_ODD", "DEFAULT_RULE", "KINK_MIN_SPAN",
+           "KINK_MOMENT_TOL", "MIN_RELATIVE_STIFFNESS", "RULES", "FitReport", "fit_named",
+           "law_check", "select", "stiffness_at_zero"]
+
+#: Fit odd laws by default (the lattice's section is symmetric about both principal planes).
+DEFAULT_ODD = True
+#: The candidates of an automatic choice, in order (the built-in estimators).
+DEFAULT_CANDIDATES = ("sinusoidal", "polynomial", "spline", "ridge")
+#: Selection rules: name -> the words written as ``selected.by``.
+RULES = {
+    "smallest-cv": "smallest cross-validation error of its chosen basis (calibration data "
+                   "only)",
+    "fewest-within-1se": "fewest coefficients among the candidates whose cross-validation "
+                         "error is within one standard error of the smallest (calibration "
+                         "data only)",
+}
+#: The rule every command uses unless told otherwise.
+DEFAULT_RULE = "smallest-cv"
+_FALLBACK_BY = "smallest law RMS residual on the calibration samples (no CV error available)"
+
+#: A law's stiffness counts as not positive where it is below this fraction of its largest
+#: stiffness on the fitted range (e.g. a sine's zero slope at a quarter period, 1e-17).
+MIN_RELATIVE_STIFFNESS = 1e-6
+#: A law that is not monotone on its fitted range is accepted (a kink) only when the samples
+#: show its maximum: past the curvature where its stiffness first vanishes, the samples must
+#: span at least this fraction of that side's curvature range ...
+KINK_MIN_SPAN = 0.1
+#: ... and none of their moments may exceed the law's maximum by more than this many law RMS
+#: residuals.
+KINK_MOMENT_TOL = 3.0
+
+
+@dataclass(frozen=True)
+class FitReport:
+    """One estimator fitted to law samples.
+
+    Attributes
+    ----------
+    name : str
+        The registered estimator name.
+    estimator : object
+        The fitted scikit-learn regressor.
+    stiffness_at_zero : float
+        ``dQ/dkappa`` at ``kappa = 0`` (force x length^2).
+    law_rms_residual : float
+        Weighted RMS of ``Q(kappa) - q`` over the samples (force x length).
+    cv_error, cv_std_error : float
+        Mean cross-validation error of the chosen basis and its standard error (NaN: none).
+    n_coefficients : int
+        Number of fitted coefficients.
+    complexity : object
+        The chosen complexity (e.g. ``n_terms``; ridge: its effective degrees of freedom).
+    chosen : str
+        The chosen basis, in words (how it was chosen).
+    fitted_range : list of float
+        ``[kappa_lo, kappa_hi]`` of the fit.
+    options : dict
+        Options passed to the estimator's factory (e.g. ``{"odd": True}``).
+    n_samples : int
+    """
+
+    name: str
+    estimator: Any = field(repr=False)
+    stiffness_at_zero: float
+    law_rms_residual: float
+    cv_error: float
+    cv_std_error: float
+    n_coefficients: int
+    complexity: Any
+    chosen: str
+    fitted_range: list[float]
+    options: dict[str, Any]
+    n_samples: int
+
+    def info(self) -> dict[str, Any]:
+        """The JSON-ready fields (everything but the fitted estimator)."""
+        return {"stiffness_at_zero": self.stiffness_at_zero,
+                "law_rms_residual": self.law_rms_residual, "complexity": self.complexity,
+                "chosen": self.chosen, "cv_error": self.cv_error,
+                "cv_std_error": self.cv_std_error, "n_coefficients": self.n_coefficients,
+                "fitted_range": list(self.fitted_range), "options": dict(self.options),
+                "n_samples": self.n_samples}
+
+    def with_info(self, info: Mapping[str, Any]) -> FitReport:
+        """A copy with the fields of ``info`` (as :meth:`info` gives them) replaced."""
+        known = {k: v for k, v in info.items() if k in self.info()}
+        return replace(self, **known)
+
+
+def stiffness_at_zero(est: Any) -> float:
+    """``dQ/dkappa`` at ``kappa = 0`` of a fitted estimator or a law.
+
+    A law's ``stiffness``; an estimator's ``derivative`` where it has one, else a central
+    difference of its ``predict`` over ``1e-6`` of its fitted range.
+    """
+    zero = np.zeros(1)
+    if callable(getattr(est, "stiffness", None)) and not hasattr(est, "predict"):
+        return float(np.asarray(est.stiffness(zero), dtype=float).reshape(-1)[0])
+    if callable(getattr(est, "derivative", None)):
+        return float(np.asarray(est.derivative(zero), dtype=float).reshape(-1)[0])
+    h = 1e-6 * max(float(np.ptp(getattr(est, "domain_", (-1.0, 1.0)))), 1e-12)
+    q = np.asarray(est.predict(np.array([-h, h])), dtype=float).reshape(-1)
+    return float((q[1] - q[0]) / (2 * h))
+
+
+def _factory_options(name: str, odd: bool, options: dict[str, Any]) -> dict[str, Any]:
+    from .registry import get
+
+    params = dict(options)
+    if odd and "odd" not in params:
+        try:
+            accepted = inspect.signature(get(name).factory).parameters
+        except (TypeError, ValueError):  # pragma: no cover - no introspectable signature
+            accepted = {}  # type: ignore[assignment]
+        if "odd" in accepted:
+            params["odd"] = True
+    return params
+
+
+def _cv_of(est: Any) -> tuple[float, float]:
+    """Mean CV error and its standard error at the chosen complexity (NaN if unknown)."""
+    res = getattr(est, "cv_results_", None)
+    try:
+        chosen = np.asarray(res["chosen"], dtype=bool)  # type: ignore[index]
+        mean = np.asarray(res["mean_cv_error"], dtype=float)[chosen]  # type: ignore[index]
+        se = np.asarray(res.get("std_error", np.full(chosen.shape, np.nan)),  # type: ignore
+                        dtype=float)[chosen]
+        value = float(mean[0])
+    except (TypeError, KeyError, IndexError, ValueError, AttributeError):
+        return float("nan"), float("nan")
+    return (value if math.isfinite(value) else float("nan")), float(se[0])
+
+
+def _n_coef(est: Any) -> int:
+    n = getattr(est, "n_parameters_", None)
+    if n is None:
+        n = np.size(getattr(est, "coef_", ()))
+    return int(n)
+
+
+def fit_named(name: str, samples: Any, *, odd: bool = DEFAULT_ODD, **options: Any
+              ) -> FitReport:
+    """Create the registered estimator ``name`` and fit it to law samples.
+
+    Parameters
+    ----------
+    name : str
+        A registered estimator (:func:`rodlaw.estimators.available`).
+    samples : LawSamples or sequence of LawSamples
+        One per load case (cross-validation is grouped by load case, or in blocks along s for
+        one load case).
+    odd : bool
+        Fit an odd law where the estimator's factory takes ``odd`` (default
+        :data:`DEFAULT_ODD`).
+    **options
+        Further options of the estimator's factory.
+
+    Returns
+    -------
+    FitReport
+
+    Raises
+    ------
+    UnknownEstimatorError
+        ``name`` is not registered (the message lists the valid names).
+    ValueError, RuntimeError, ArithmeticError
+        The estimator cannot fit the samples.
+    """
+    from .base import from_samples
+    from .registry import create
+
+    params = _factory_options(name, odd, options)
+    est = create(name, **params)
+    X, y, w, groups, s = from_samples(samples)
+    est.fit(X, y, sample_weight=w, groups=groups, s=s)
+    res = np.asarray(est.predict(X), dtype=float) - y
+    mean, se = _cv_of(est)
+    complexity = getattr(est, "complexity_", None)
+    if isinstance(complexity, np.generic):
+        complexity = complexity.item()
+    domain = getattr(est, "domain_", (float(np.min(X)), float(np.max(X))))
+    return FitReport(
+        name=name, estimator=est, stiffness_at_zero=stiffness_at_zero(est),
+        law_rms_residual=float(np.sqrt(np.sum(w * res * res) / np.sum(w))),
+        cv_error=mean, cv_std_error=se, n_coefficients=_n_coef(est), complexity=complexity,
+        chosen=str(getattr(est, "selection_", None) or f"complexity={complexity}"),
+        fitted_range=[float(v) for v in np.ravel(domain)[:2]], options=params,
+        n_samples=int(np.size(y)))
+
+
+# ----------------------------------------------------------------------------- law checks
+def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, label: str = ""
+              ) -> tuple[list[str], dict[str, Any]]:
+    """Whether a fitted law may be selected: a positive stiffness at zero, and monotone on its
+    fitted range unless the samples show its maximum (a kink).
+
+    Parameters
+    ----------
+    law : Law
+        The fitted law (``domain``, ``moment``, ``stiffness``), e.g. ``estimator.to_law()``.
+    report : FitReport or mapping
+        Its fit (``stiffness_at_zero``, ``law_rms_residual``).
+    samples : LawSamples or sequence of LawSamples
+        The samples it was fitted to.
+    label : str
+        Appended to the reasons (e.g. ``" (bend1)"``).
+
+    Returns
+    -------
+    excluded : list of str
+        Why it may not be selected (empty: it may).
+    check : dict
+        ``{"monotone", "not_monotone_at": [[lo, hi], ...] | None, "kink_in_data"}``.
+    """
+    from .base import from_samples
+
+    info = report.info() if isinstance(report, FitReport) else report
+    excluded: list[str] = []
+    ei0 = info["stiffness_at_zero"]
+    if not (math.isfinite(ei0) and ei0 > 0):
+        excluded.append(f"its stiffness at zero curvature{label} is EI(0) = {ei0:.4g} <= 0 "
+                        "(a law must resist bending: moment and curvature of one sign)")
+    lo, hi = law.domain
+    k = np.linspace(lo, hi, 1025)
+    q, dq = (np.asarray(law.moment(k), dtype=float), np.asarray(law.stiffness(k), float))
+    floor = MIN_RELATIVE_STIFFNESS * float(np.max(np.abs(dq)))
+    bad = ~(dq > floor)
+    bad[1:] |= ~(np.diff(q) > 0)
+    entry: dict[str, Any] = {"monotone": not bool(bad.any()), "not_monotone_at": None,
+                             "kink_in_data": None}
+    if bad.any():
+        runs = _runs(k, bad)
+        entry["not_monotone_at"] = runs
+        X, y, _, _, _ = from_samples(samples)
+        X = np.asarray(X, dtype=float)
+        shown = _kink_in_data(law, k, bad, X[:, 0] if X.ndim > 1 else X,
+                              np.asarray(y, dtype=float), info["law_rms_residual"])
+        entry["kink_in_data"] = shown
+        if not shown:
+            where = " and ".join(f"[{a:.4g}, {b:.4g}]" for a, b in runs[:3]) + (
+                f" and {len(runs) - 3} more" if len(runs) > 3 else "")
+            excluded.append(
+                f"it is not monotone inside its fitted range{label} [{lo:.4g}, {hi:.4g}] "
+                f"(stiffness <= 0 or the moment decreasing at kappa in {where}), and no "
+                "calibration load reached that maximum of the law (the samples do not "
+                "show a kink there)")
+    return excluded, entry
+
+
+def _runs(k: np.ndarray, bad: np.ndarray) -> list[list[float]]:
+    """The intervals ``[k_first, k_last]`` of the runs of consecutive True in ``bad``."""
+    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [[float(k[a]), float(k[b])] for a, b in zip(starts, stops, strict=True)]
+
+
+def _kink_in_data(law: Any, k: np.ndarray, bad: np.ndarray, kappa: np.ndarray,
+                  moment: np.ndarray, residual: float) -> bool:
+    """True when the samples show the law's loss of monotonicity on each side.
+
+    On each side of zero where the law stops increasing (first at the grid point ``k*``; its
+    largest moment magnitude up to there ``Q*``), the samples beyond ``k*`` must span at least
+    :data:`KINK_MIN_SPAN` of that side's curvature range and stay at or below ``Q*`` (within
+    :data:`KINK_MOMENT_TOL` law RMS residuals, and the law's change over one grid step).
+    """
+    step = float(np.max(np.abs(law.stiffness(k)))) * float(k[1] - k[0])  # grid resolution
+    tol = KINK_MOMENT_TOL * float(residual if math.isfinite(residual) else 0.0) + step
+    for sign in (1.0, -1.0):
+        side = bad & (sign * k > 0)
+        if not side.any():
+            continue
+        k_star = float(k[side][np.argmin(sign * k[side])])
+        before = (sign * k >= 0) & (sign * k <= sign * k_star)
+        q_star = float(np.max(sign * np.asarray(law.moment(k[before]), dtype=float)))
+        beyond = sign * kappa >= sign * k_star
+        far = float(np.max(sign * kappa)) if kappa.size else 0.0
+        if not beyond.any() or far <= 0 or far - sign * k_star < KINK_MIN_SPAN * far:
+            return False
+        if float(np.max(sign * moment[beyond])) > q_star + tol:
+            return False
+    return True
+
+
+# ----------------------------------------------------------------------------- selection
+def _finite_or_none(value: Any) -> float | None:
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+def _field(rep: FitReport | Mapping[str, Any], key: str) -> Any:
+    return rep.info()[key] if isinstance(rep, FitReport) else rep.get(key)
+
+
+def select(reports: Mapping[str, FitReport | Mapping[str, Any] | None], *,
+           rule: str = DEFAULT_RULE, exclusions: Mapping[str, Sequence[str]] | None = None,
+           order: Sequence[str] | None = None) -> dict[str, Any]:
+    """Select one estimator among fitted candidates.
+
+    Parameters
+    ----------
+    reports : mapping of str to FitReport (or its :meth:`FitReport.info` dict) or None
+        Per candidate, its fit (None: the fit failed; give the reason in ``exclusions``).
+    rule : str
+        A key of :data:`RULES` (default :data:`DEFAULT_RULE`). Without any finite CV error
+        among the eligible candidates, the smallest law RMS residual decides.
+    exclusions : mapping of str to list of str, optional
+        Per candidate, why it may not be selected (e.g. :func:`law_check`'s reasons).
+    order : sequence of str, optional
+        The candidates' order (default: that of ``reports`` then ``exclusions``).
+
+    Returns
+    -------
+    dict
+        ``{"estimator", "chosen", "by", "rule", "score", "candidates": [{"estimator",
+        "chosen", "score", "excluded"}]}``; ``estimator`` is None (``chosen`` ``"none"``) when
+        every candidate is excluded.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``rule`` (the message lists the valid ones).
+    """
+    if rule not in RULES:
+        raise ValueError(f"rule must be one of {sorted(RULES)}, got {rule!r}")
+    exclusions = exclusions or {}
+    names = list(order) if order is not None else list(
+        dict.fromkeys([*reports, *exclusions]))
+    eligible = [n for n in names if reports.get(n) is not None and not exclusions.get(n)]
+    use_cv = any(_finite_or_none(_field(reports[n], "cv_error")) is not None  # type: ignore
+                 for n in eligible)
+    key, by = ("cv_error", RULES[rule]) if use_cv else ("law_rms_residual", _FALLBACK_BY)
+    candidates = []
+    for n in names:
+        rep = reports.get(n)
+        score = _finite_or_none(_field(rep, key)) if rep is not None else None
+        why = list(exclusions.get(n, []))
+        if rep is None and not why:
+            why.append("not fitted")
+        if rep is not None and not why and score is None:
+            why.append(f"no {'cross-validation error' if use_cv else 'law RMS residual'} "
+                       "(the selection rule needs one)")
+        candidates.append({"estimator": n, "chosen": _field(rep, "chosen") if rep is not None
+                           else None, "score": score, "excluded": "; ".join(why) or None})
+    ok = [c for c in candidates if c["excluded"] is None]
+    if not ok:
+        return {"estimator": None, "chosen": "none", "by": by, "rule": rule, "score": None,
+                "candidates": candidates,
+                "note": "every candidate was excluded (see candidates[].excluded)"}
+    best = min(ok, key=lambda c: c["score"])
+    if use_cv and rule == "fewest-within-1se":
+        se = _finite_or_none(_field(reports[best["estimator"]], "cv_std_error")) or 0.0
+        within = [c for c in ok if c["score"] <= best["score"] + se]
+        best = min(within, key=lambda c: (_field(reports[c["estimator"]], "n_coefficients"),
+                                          c["score"]))
+    return {"estimator": best["estimator"], "chosen": best["chosen"], "by": by, "rule": rule,
+            "score": best["score"], "candidates": candidates}

@@ -1,0 +1,404 @@
+"""``report.md``: the study's markdown report, from its metrics alone."""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["STIFFNESS_TARGET", "VALIDATION_TARGET", "render_report"]
+
+#: Targets of the paper scene (issue 6): stiffness at zero within 0.5% of EI_interior, and
+#: validation centerline RMS error <= 0.2% of L.
+STIFFNESS_TARGET = 5e-3
+VALIDATION_TARGET = 2e-3
+
+
+def _g(v: Any, digits: int = 4) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def _short(chosen: str) -> str:
+    """``"n_terms=3"`` of ``"n_terms=3 by CV (...) + 1-SE rule"``."""
+    return chosen.split(" by ", 1)[0]
+
+
+def _pct(v: Any) -> str:
+    return "n/a" if v is None else f"{100 * v:+.3f}%"
+
+
+def _load_text(ld: dict[str, Any]) -> str:
+    return (f"force {ld['force']}, moment {ld['moment']}, "
+            f"{'follower' if ld.get('follower') else 'dead'}")
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return out
+
+
+def _cell(text: Any) -> str:
+    """Text for a markdown table cell (no line breaks or pipes)."""
+    return " ".join(str(text).split()).replace("|", "/")
+
+
+def _selection_summary(sel: dict[str, Any]) -> list[str]:
+    """The summary's selection bullet."""
+    excluded = [c["estimator"] for c in sel.get("candidates", []) if c.get("excluded")]
+    if sel["estimator"] is None:
+        return ["- **No estimator selected: every candidate was excluded** (see Selection "
+                "below), so the study failed."]
+    text = (f"- **Selected estimator: {sel['estimator']}** ({_short(sel['chosen'])}), by "
+            f"{sel['by']}.")
+    if excluded:
+        text += (f" Excluded from the selection: {', '.join(excluded)} (see Selection "
+                 "below).")
+    return [text]
+
+
+def _selection_table(sel: dict[str, Any]) -> list[str]:
+    """The candidate table of the selection, with the rule and the reasons for exclusion."""
+    lines = [f"Rule: {sel['by']}, among the estimators that are not excluded. Excluded: a fit "
+             "or a validation prediction that failed, a stiffness at zero curvature <= 0, or a "
+             "law that is not monotone inside its fitted range unless the calibration samples "
+             "show that maximum (a kink).", ""]
+    rows = []
+    for c in sel.get("candidates", []):
+        mark = " (selected)" if c["estimator"] == sel["estimator"] else ""
+        rows.append([c["estimator"] + mark, _short(c["chosen"]) if c.get("chosen") else "n/a",
+                     _g(c.get("score"), 4), _cell(c["excluded"]) if c.get("excluded")
+                     else "no"])
+    lines += _table(["candidate", "basis chosen", "score", "excluded (why)"], rows)
+    if sel["estimator"] is None:
+        lines += ["", "**Every candidate was excluded: no law is selected.**"]
+    return [*lines, ""]
+
+
+def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
+    """The markdown report of a study from its metrics (the reader opens this first).
+
+    Parameters
+    ----------
+    metrics : dict
+        The content of ``metrics.json``.
+    rendered : bool
+        Whether the lattice renders (PNG) exist.
+
+    Returns
+    -------
+    str
+        Markdown text referring to the figures by their file names.
+    """
+    lines = [f"# rodlaw study: {metrics['scene']['name']}", ""]
+    for section in (_summary_section, _scene_section, _law_section, _validation_section,
+                    _output_error_section, _ground_truth_section, _closing_section):
+        lines += section(metrics, rendered)
+    return "\n".join(lines)
+
+
+def _summary_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """The summary: what was run, the selection, the targets."""
+    sc = metrics["scene"]
+    lat = sc["lattice"]
+    ref = metrics["reference"]
+    ests = metrics["estimators"]
+    sel = metrics["selected"]
+    L = lat["cells"] * lat["spacing"]
+    ei = ref["EI_interior"]
+    lines: list[str] = []
+    # summary
+    worst_val = max((r["centerline_rms_error"] for e in ests.values() for r in e["validation"]
+                     if r.get("centerline_rms_error") is not None), default=None)
+    best_uni = [v["best_uniform"]["centerline_rms_error"] for v in metrics["validation"]
+                if v["best_uniform"]["centerline_rms_error"] is not None]
+    worst_k = max(abs(e["relative_to_EI_interior"]) for e in ests.values())
+    lines += [
+        f"A {lat['cells']}-cell lattice of {lat['section'][0]}x{lat['section'][1]} nodes "
+        f"(L = {L:g}) was solved under {len(sc['calibration'])} calibration load(s); the "
+        f"measured shapes were inverted into moment-curvature samples and "
+        f"{len(ests)} estimator(s) fitted a law. The {metrics['model']} rod model "
+        f"({', '.join(metrics['models'])}) with each law then predicted the lattice under "
+        f"{len(sc['validation'])} validation load(s).",
+        "",
+        *_selection_summary(sel),
+        f"- Stiffness at zero curvature: every estimator within {100 * worst_k:.3f}% of the "
+        f"lattice's homogenized EI_interior = {ei:.6g} (target 0.5%: "
+        f"{'met' if worst_k <= STIFFNESS_TARGET else 'missed'}).",
+    ]
+    if worst_val is not None:
+        lines.append(
+            f"- Validation centerline RMS error: at most {100 * worst_val:.4f}% of L over all "
+            f"estimators and loads (target 0.2% of L: "
+            f"{'met' if worst_val <= VALIDATION_TARGET else 'missed'}); the best uniform "
+            f"(linear) law does {', '.join(f'{100 * b:.4f}%' for b in best_uni)} of L.")
+    failures = metrics.get("failures") or []
+    if not metrics["converged"]:
+        lines.append("- **The study failed**" + (":" if failures else ": see the validation "
+                                                 "tables."))
+        lines += [f"  - {why}" for why in failures]
+    elif any(r.get("centerline_rms_error") is None for e in ests.values()
+             for r in e["validation"]):
+        lines.append("- Some rod predictions of estimators that were not selected failed "
+                     "(see the validation tables); they are excluded from the selection.")
+    return lines
+
+
+def _scene_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """The scene table."""
+    sc = metrics["scene"]
+    lat = sc["lattice"]
+    L = lat["cells"] * lat["spacing"]
+    lines: list[str] = []
+    lines += ["", "## Scene", ""]
+    stiff = lat["stiffness"]
+    stiff_text = (", ".join(f"{k} {v:g}" for k, v in stiff.items()) if isinstance(stiff, dict)
+                  else f"{stiff:g} (every spring)")
+    meas = sc["measurement"]
+    lines += _table(["item", "value"], [
+        ["name / source", f"{sc['name']} / {metrics.get('scene_source', '')}"],
+        ["lattice", f"{lat['cells']} cells, section {lat['section'][0]}x{lat['section'][1]}, "
+                    f"spacing {lat['spacing']:g}, L = {L:g}"],
+        ["spring stiffness", stiff_text + (" with a per-cell profile" if lat.get("profile")
+                                           else "")],
+        *[[f"calibration {i + 1}", _load_text(ld)] for i, ld in enumerate(sc["calibration"])],
+        *[[f"validation {i + 1}", _load_text(ld)] for i, ld in enumerate(sc["validation"])],
+        ["measurement", f"centerline{' and section frames' if meas['frames'] else ''}"
+                        + (f" at {meas['stations']} stations" if meas.get("stations") else
+                           " at every station")
+                        + f", noise std {meas['noise']:g} per coordinate, seed {meas['seed']}"],
+        ["estimators", ", ".join(sc["estimators"]["use"])
+         + (" (odd laws)" if sc["estimators"].get("odd") else "")
+         + (f"; samples within {sc['estimators']['clamp_cells']} cell(s) of the clamp left "
+            "out of the fits" if sc["estimators"].get("clamp_cells") else "")],
+        ["rod model", f"{metrics['model']} ({', '.join(metrics['models'])})"],
+        ["versions", ", ".join(f"{k} {v}" for k, v in metrics.get("versions", {}).items())],
+    ])
+    return lines
+
+
+def _law_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """The stiffness references, the estimated laws and the selection."""
+    ref = metrics["reference"]
+    ests = metrics["estimators"]
+    sel = metrics["selected"]
+    lines: list[str] = []
+    lines += ["", "## Stiffness references (measured on the lattice)", "",
+              f"Bending about {ref.get('axis', 'a2')} under a small pure tip moment "
+              "(DESIGN.md): the interior section law is the homogenized bending stiffness; the "
+              "tip-based values include the clamp's boundary layer.", ""]
+    lines += _table(["reference", "EI"], [
+        ["EI_interior (section moment / section curvature)", f"{ref['EI_interior']:.6g}"],
+        ["EI_tip_deflection = M L^2 / (2 delta)", f"{ref['EI_tip_deflection']:.6g}"],
+        ["EI_tip_rotation = M L / theta", f"{ref['EI_tip_rotation']:.6g}"]])
+    lines += ["", "## The estimated law", "", "![law](law.png)", "",
+              "Samples of each calibration shape, each estimator's law with its confidence "
+              "band (dashed: the linear extension beyond the fitted range), and below, the "
+              "deviation from a straight line through the samples.", ""]
+    rows = []
+    for name, e in ests.items():
+        rows.append([name + (" (selected)" if name == sel["estimator"] else ""),
+                     _short(e["chosen"]), _g(e["stiffness_at_zero"], 6),
+                     _pct(e["relative_to_EI_interior"]), _g(e["law_rms_residual"], 3),
+                     _g(e.get("section_law_rms_error"), 3), _g(e.get("cv_error"), 3)])
+    lines += _table(["estimator", "basis chosen", "stiffness at 0", "vs EI_interior",
+                     "law RMS residual", "section-law RMS error", "CV error"], rows)
+    lines += ["", "How each basis was chosen:", ""]
+    lines += [f"- {name}: {e['chosen']}" for name, e in ests.items()]
+    lines += ["", "The section-law error compares each law with the lattice's own section "
+              "moments at its section-frame curvatures (interior cuts): the ground truth of "
+              "the law.", ""]
+    lines += ["## Selection", "", *_selection_table(sel)]
+
+    return lines
+
+
+def _validation_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """One subsection per validation load."""
+    lines = ["## Validation", ""]
+    for i, base in enumerate(metrics["validation"]):
+        lines += _validation_load(metrics, rendered, i, base)
+    return lines
+
+
+def _validation_load(metrics: dict[str, Any], rendered: bool, i: int,
+                     base: dict[str, Any]) -> list[str]:
+    """Validation load ``i``: its charts, the table of the laws, the lattice."""
+    ests = metrics["estimators"]
+    lines: list[str] = []
+    bu = base["best_uniform"]
+    lines += [f"### Validation load {i + 1}: {_load_text(base)}", ""]
+    if base.get("failed"):
+        lat_sum = base["lattice"]
+        lines += [f"**This validation failed**: {base['failed']}. No centerline error is "
+                  "reported: this lattice is not a reference the rod model can be compared "
+                  "with.", "",
+                  f"Lattice: converged {lat_sum['converged']}, stable "
+                  f"{'not assessed' if lat_sum['stable'] is None else lat_sum['stable']}, "
+                  f"centerline stretch {_pct(lat_sum.get('centerline_stretch'))} of L; tip "
+                  f"displacement ({', '.join(f'{v:.6g}' for v in lat_sum['tip_displacement'])}"
+                  ").", ""]
+        if rendered:
+            lines += [f"![lattice, validation load {i + 1}]"
+                      f"(lattice-validation-{i + 1}.png)", ""]
+        return lines
+    if any(e["validation"][i].get("converged", True) for e in ests.values()) or \
+            bu["centerline_rms_error"] is not None:
+        lines += [f"![centerline {i + 1}](centerline-{i + 1}.png)", ""]
+    if rendered:
+        lines += [f"![lattice, validation load {i + 1}](lattice-validation-{i + 1}.png)",
+                  ""]
+    rows = _validation_rows(metrics, i, base)
+    lines += _table(["law", "RMS error / L", "max error / L", "tip error / L",
+                     "x best uniform", "model", "extrapolated"], rows)
+    ratios = [e["validation"][i].get("ratio_to_best_uniform") for e in ests.values()]
+    ratios = [r for r in ratios if r is not None]
+    if ratios:
+        lines += ["", f"How close to the best a uniform law can do: the best linear law "
+                  f"(EI = {bu['EI']:.6g}, found by a 1-D minimization of this very error "
+                  f"against the validation lattice, {bu['evaluations']} solves) reaches "
+                  f"{100 * bu['centerline_rms_error']:.4f}% of L; the estimated laws reach "
+                  f"{min(ratios):.3g} to {max(ratios):.3g} times that, without seeing the "
+                  "validation lattice. Extrapolated laws continue linearly beyond the "
+                  "calibrated curvature range."]
+    lat_sum = base["lattice"]
+    lines += ["", f"Lattice: converged {lat_sum['converged']}, stable "
+              f"{'not assessed' if lat_sum['stable'] is None else lat_sum['stable']}, "
+              f"centerline stretch {_pct(lat_sum.get('centerline_stretch'))} of L, "
+              f"{lat_sum['iterations']} Newton iterations in {lat_sum['load_steps']} load "
+              f"step(s); tip displacement "
+              f"({', '.join(f'{v:.6g}' for v in lat_sum['tip_displacement'])}).", ""]
+    return lines
+
+
+def _validation_rows(metrics: dict[str, Any], i: int, base: dict[str, Any]
+                     ) -> list[list[str]]:
+    """The rows of validation load ``i``'s table: each law, output error, uniform laws."""
+    ests = metrics["estimators"]
+    bu, hom = base["best_uniform"], base["homogenized"]
+    rows = []
+    for name, e in ests.items():
+        r = e["validation"][i]
+        if not r.get("converged", True):
+            rows.append([name, "failed", "", "", "", "",
+                         _cell(r.get("failed") or r.get("error", ""))])
+            continue
+        ext = r.get("extrapolated")
+        rng = r.get("kappa_range", {})
+        ext_text = "no" if not ext else (
+            f"yes, by {100 * r.get('extrapolation_beyond', 0.0):.2g}%: curvature " + "; ".join(
+                f"{a} [{v[0]:.4g}, {v[1]:.4g}] vs fitted [{r['fitted_range'][a][0]:.4g}, "
+                f"{r['fitted_range'][a][1]:.4g}]" for a, v in rng.items()))
+        rows.append([name, f"{100 * r['centerline_rms_error']:.4f}%",
+                     f"{100 * r['centerline_max_error']:.4f}%",
+                     f"{100 * r['tip_error']:.4f}%", _g(r.get("ratio_to_best_uniform"), 3),
+                     r.get("model", ""), ext_text])
+    oe = metrics.get("output_error") or {}
+    if oe.get("run"):
+        r = oe["validation"][i]
+        label = (f"output-error ({oe['family']}, EI(0) = {oe['stiffness_at_zero']:.6g}, "
+                 "fitted through the forward solver)")
+        if r.get("converged"):
+            rows.append([label, f"{100 * r['centerline_rms_error']:.4f}%",
+                         f"{100 * r['centerline_max_error']:.4f}%", "",
+                         _g(r.get("ratio_to_best_uniform"), 3), base["model"], ""])
+        else:
+            rows.append([label, "failed", "", "", "", "",
+                         _cell(r.get("failed") or r.get("error", ""))])
+    if bu["centerline_rms_error"] is None:
+        rows.append(["uniform laws (best and homogenized)", "failed", "", "", "", "",
+                     _cell(bu.get("error", ""))])
+    else:
+        rows.append([f"uniform EI = {bu['EI']:.6g} (best, fitted to this lattice)",
+                     f"{100 * bu['centerline_rms_error']:.4f}%",
+                     f"{100 * bu['centerline_max_error']:.4f}%", "", "1", base["model"], ""])
+        rows.append([f"uniform EI_interior = {hom['EI']:.6g} (homogenized)",
+                     f"{100 * hom['centerline_rms_error']:.4f}%",
+                     f"{100 * hom['centerline_max_error']:.4f}%", "", "", base["model"],
+                     ""])
+    return rows
+
+
+def _output_error_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """The output-error estimation."""
+    lines: list[str] = []
+    oe = metrics.get("output_error") or {}
+    if oe:
+        lines += ["## Output-error estimation", ""]
+        if oe.get("run"):
+            lines += [
+                f"The {oe['family']} law family fitted by minimizing the calibration "
+                "centerlines' misfit through the forward rod solver (no curvature, no "
+                "differentiation of the data): parameters "
+                f"{', '.join(f'{v:.6g}' for v in oe['params'])}, EI(0) = "
+                f"{oe['stiffness_at_zero']:.6g} ({100 * oe['relative_to_EI_interior']:+.3f}% "
+                f"of EI_interior), calibration misfit RMS "
+                f"{100 * oe['calibration_centerline_rms_error']:.4f}% of L, {oe['nfev']} "
+                f"forward evaluations, {oe['seconds']:.3g} s, "
+                + ("converged." if oe["success"] else f"NOT converged: {oe['message']}."),
+                "Its validation errors are in the tables above."]
+        else:
+            lines += [f"Not run: {oe.get('note', '')}."]
+        lines += [""]
+
+    return lines
+
+
+def _ground_truth_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """The inverse against the lattice's sections."""
+    lines: list[str] = []
+    gt = metrics.get("ground_truth") or {}
+    if gt:
+        lines += ["## Ground truth: the inverse against the lattice's sections", "",
+                  "The paper could only compare shapes; here the inverse's curvature and moment "
+                  "samples (interpolated to the cut midpoints) are compared with the lattice's "
+                  "section-frame curvature and section-resultant moment.", ""]
+        lines += _table(["quantity", "RMS error (all cuts)",
+                         f"RMS error (interior, {gt['interior_margin_cells']} cuts left out at "
+                         "each end)"],
+                        [["curvature (1/length)", _g(gt["curvature_rms_error"], 3),
+                          _g(gt["curvature_rms_error_interior"], 3)],
+                         ["moment (force x length)", _g(gt["moment_rms_error"], 3),
+                          _g(gt["moment_rms_error_interior"], 3)]])
+        worst = max(gt["cases"], key=lambda c: c["curvature_max_error"])
+        lines += ["", f"The largest curvature difference, {worst['curvature_max_error']:.3g}, "
+                  f"is at s = {worst['curvature_max_error_at']:g}: near the clamp the centerline "
+                  "and the section frames disagree (the clamp's boundary layer), which the "
+                  "centerline-only inverse cannot see.", ""]
+    return lines
+
+
+def _closing_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """Calibration renders, notes, timings and the files."""
+    sc = metrics["scene"]
+    lines: list[str] = []
+    if rendered:
+        lines += ["## Calibration shapes", ""]
+        lines += [f"![lattice, calibration load {i + 1}](lattice-calibration-{i + 1}.png)"
+                  for i in range(len(sc["calibration"]))]
+        lines.append("")
+    tor = metrics.get("torsion")
+    notes = list(metrics.get("warnings", []))
+    if tor and tor.get("note"):
+        notes.append(tor["note"])
+    if notes:
+        lines += ["## Notes and warnings", ""] + [f"- {n}" for n in notes] + [""]
+    tim = metrics.get("timings", {})
+    lines += ["## Timings (seconds, in this process from the start of run_study; the "
+              "interpreter's start and imports before it are not included)", ""]
+    lines += _table(["step", "seconds"], [[k, f"{v:.3f}"] for k, v in tim.items()])
+    lines += ["", "## Files", "",
+              "`metrics.json` (every number above), `shape-calibration-<i>.csv` (each "
+              "measured calibration centerline: s, x, y, z, as `rodlaw estimate --shape` "
+              "reads it), `law.png`, `centerline-<i>.png`, "
+              "`lattice-<calibration|validation>-<i>.vtu`"
+              + (" and `.png`" if rendered else "")
+              + " (deformed lattices, strain per spring), `rod-<estimator>-<i>.vtu` (the "
+              "predicted centerlines); open the VTK files in ParaView.", ""]
+    return lines
