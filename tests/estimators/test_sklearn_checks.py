@@ -1,4 +1,5 @@
-"""scikit-learn's estimator checks for the four built-in estimators.
+"""scikit-learn's estimator checks for every registered built-in estimator (from the registry,
+``available()``, so an estimator added later is checked without editing this file).
 
 Two checks conflict with the issue's design and are listed as expected failures:
 
@@ -16,10 +17,7 @@ from __future__ import annotations
 
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from rodlaw.estimators.polynomial import PolynomialEstimator
-from rodlaw.estimators.ridge import RidgeEstimator
-from rodlaw.estimators.sinusoidal import SinusoidalEstimator
-from rodlaw.estimators.spline import SplineEstimator
+from rodlaw.estimators import available, create
 
 _EXPECTED = {
     "check_fit1d": "1-D X is the curvature of one column by design (est.fit(kappa, moment))",
@@ -32,10 +30,15 @@ def _expected_failed_checks(estimator: object) -> dict[str, str]:
     return _EXPECTED
 
 
-@parametrize_with_checks(
-    [SinusoidalEstimator(), PolynomialEstimator(), SplineEstimator(), RidgeEstimator()],
-    expected_failed_checks=_expected_failed_checks,
-)
+BUILT_IN = [create(info.name) for info in available() if info.source == "built-in"]
+
+
+def test_the_registry_lists_the_built_in_estimators() -> None:
+    assert {type(e).__name__ for e in BUILT_IN} >= {
+        "SinusoidalEstimator", "PolynomialEstimator", "SplineEstimator", "RidgeEstimator"}
+
+
+@parametrize_with_checks(BUILT_IN, expected_failed_checks=_expected_failed_checks)
 def test_sklearn_compatible(estimator, check):
     # each check asserts scikit-learn's estimator contract (fit/predict, params, validation)
     check(estimator)
