@@ -153,6 +153,8 @@ from typing import Any
 
 import numpy as np
 
+from rodlaw.rod import ClampFrame, clamp_frame
+
 from ._output import check_output, json_ready, json_text
 
 __all__ = [
@@ -199,9 +201,6 @@ CSV_SUFFIXES = (".csv", ".txt", ".dat")
 NPZ_SUFFIXES = (".npz",)
 VTK_SUFFIXES = (".vtu", ".vtk", ".vtp")
 
-_TANGENT_STATIONS = 9
-_TANGENT_DEGREE = 5
-_TANGENT_SIGMAS = 3.0
 _CHORD_SLACK = 1.1  # a chord may exceed its arc-length step by this factor (noise) at most
 _VTK_LINE, _VTK_POLY_LINE, _VTK_VERTEX, _VTK_POLY_VERTEX = 3, 4, 1, 2
 
@@ -583,176 +582,7 @@ def _check_scale(p: np.ndarray, where: str) -> None:
 
 
 # ============================================================================ clamp frame
-class ClampFrame:
-    """The rigid motion that puts a measured shape into the rod's clamp frame.
-
-    ``p_clamp = R (p_file - origin)``; the loads transform as ``F' = R F``, ``M' = R M``.
-
-    Attributes
-    ----------
-    origin : ndarray of shape (3,)
-        The first station in the file's frame (length units).
-    rotation : ndarray of shape (3, 3)
-        R (identity when the shape was not rotated).
-    rotated : bool
-    angle : float
-        Rotation angle of R (rad).
-    tangent : ndarray of shape (3,)
-        The clamp tangent used or estimated, file frame (unit vector).
-    tangent_source : str
-        ``"given"`` or ``"estimated"``.
-    tangent_angle : float
-        Angle between that tangent and +x (rad).
-    tangent_se : float or None
-        Standard error of the estimated tangent's direction from the fit residuals (rad);
-        None when given.
-    tangent_uncertainty : float or None
-        ``3 * tangent_se`` plus the truncation estimate (rad); None when given.
-    note : str
-        What was done and why, in words.
-    """
-
-    def __init__(self, origin: np.ndarray, rotation: np.ndarray, tangent: np.ndarray,
-                 tangent_source: str, tangent_se: float | None,
-                 tangent_uncertainty: float | None, rotated: bool, note: str) -> None:
-        self.origin = origin
-        self.rotation = rotation
-        self.tangent = tangent
-        self.tangent_source = tangent_source
-        self.tangent_angle = _angle_to_x(tangent)
-        self.tangent_se = tangent_se
-        self.tangent_uncertainty = tangent_uncertainty
-        self.rotated = rotated
-        self.angle = _angle_to_x(rotation.T[:, 0]) if rotated else 0.0
-        self.note = note
-
-    def apply(self, points: np.ndarray) -> np.ndarray:
-        """Points (n, 3) of the file's frame in the clamp frame."""
-        return (points - self.origin) @ self.rotation.T
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description."""
-        return {"origin": self.origin.tolist(), "rotation": self.rotation.tolist(),
-                "rotated": self.rotated, "rotation_angle": self.angle,
-                "tangent": self.tangent.tolist(), "tangent_source": self.tangent_source,
-                "tangent_angle": self.tangent_angle, "tangent_se": self.tangent_se,
-                "tangent_uncertainty": self.tangent_uncertainty}
-
-
-def _angle_to_x(t: np.ndarray) -> float:
-    return float(math.atan2(float(np.linalg.norm(np.cross(t, [1.0, 0.0, 0.0]))), float(t[0])))
-
-
-def _rotation_to_x(t: np.ndarray) -> np.ndarray:
-    """Smallest rotation taking the unit vector t to +x (about t x e_x)."""
-    ex = np.array([1.0, 0.0, 0.0])
-    k = np.cross(t, ex)
-    c = float(t @ ex)
-    sin = float(np.linalg.norm(k))
-    if sin < 1e-15:
-        if c > 0:
-            return np.eye(3)
-        return np.diag([-1.0, -1.0, 1.0])  # t = -x: half a turn about z
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + kx + kx @ kx * ((1.0 - c) / sin**2)
-
-
-def _graph_slope(q: np.ndarray, u: np.ndarray, basis: np.ndarray, deg: int
-                 ) -> tuple[np.ndarray, float]:
-    """Unit tangent at u = 0 of a degree-``deg`` least-squares graph fit, and its slope SE."""
-    scale = float(np.max(np.abs(u)))
-    a = np.vander(u / scale, deg + 1, increasing=True)
-    rhs = q @ basis[1:].T  # the two transverse coordinates, shape (m, 2)
-    coef, *_ = np.linalg.lstsq(a, rhs, rcond=None)
-    t = basis[0] + (coef[1] / scale) @ basis[1:]
-    dof = q.shape[0] - deg - 1
-    res = rhs - a @ coef
-    sigma2 = float(np.sum(res * res) / (2 * dof)) if dof > 0 else 0.0
-    var = sigma2 * float(np.linalg.pinv(a.T @ a)[1, 1])
-    return t / np.linalg.norm(t), math.sqrt(max(var, 0.0)) / scale
-
-
-def _estimate_tangent(p: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Clamp tangent (unit, file frame), its standard error and uncertainty (rad).
-
-    See the module notes: a graph over the first chord, degree 5 on the first 9 stations.
-    """
-    m = min(_TANGENT_STATIONS, p.shape[0])
-    deg = min(_TANGENT_DEGREE, m - 2)
-    q = p[:m] - p[0]
-    u0 = q[1] / np.linalg.norm(q[1])
-    v = np.cross(u0, np.eye(3)[int(np.argmin(np.abs(u0)))])
-    v /= np.linalg.norm(v)
-    basis = np.stack([u0, v, np.cross(u0, v)])
-    u = q @ u0
-    t, se = _graph_slope(q, u, basis, deg)
-    lower, _ = _graph_slope(q, u, basis, deg - 1)
-    truncation = float(math.atan2(float(np.linalg.norm(np.cross(t, lower))), float(t @ lower)))
-    return t, se, _TANGENT_SIGMAS * se + truncation
-
-
-def clamp_frame(points: Any, *, tangent: Any = None, tangent_tol: float = 1e-4) -> ClampFrame:
-    """The clamp frame of a measured shape (translation to the origin, rotation of the tangent).
-
-    Parameters
-    ----------
-    points : array_like of shape (n, 3), n >= 5
-        Stations in the file's frame, the clamp first (length units).
-    tangent : array_like of shape (3,) or None
-        The clamp tangent in the file's frame (any nonzero length); None: estimated from
-        the first stations, and used only if it differs from +x by more than
-        ``max(tangent_tol, its uncertainty)`` (module notes).
-    tangent_tol : float >= 0
-        Angle (rad) below which an estimated tangent counts as +x (default 1e-4).
-
-    Returns
-    -------
-    ClampFrame
-    """
-    p = np.asarray(points, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < MIN_STATIONS:
-        raise ValueError(f"points must have shape (n, 3) with n >= {MIN_STATIONS}, got "
-                         f"{p.shape}")
-    if not (isinstance(tangent_tol, int | float) and math.isfinite(tangent_tol)
-            and tangent_tol >= 0):
-        raise ValueError(f"tangent_tol must be a finite angle >= 0 (rad), got {tangent_tol!r}")
-    origin = p[0].copy()
-    moved = bool(np.any(origin != 0))
-    where = (f"translated by {(-origin).tolist()} so that the clamp (first station) is at the "
-             "origin" if moved else "the clamp (first station) is at the origin")
-    if tangent is not None:
-        try:
-            t = np.asarray(tangent, dtype=float).reshape(3)
-        except (TypeError, ValueError):
-            raise ValueError(f"tangent must be 3 numbers (the clamp tangent), got "
-                             f"{tangent!r}") from None
-        norm = float(np.linalg.norm(t))
-        if not (math.isfinite(norm) and norm > 0):
-            raise ValueError(f"tangent must be a finite nonzero vector, got {tangent!r}")
-        t = t / norm
-        rot = _rotation_to_x(t)
-        rotated = not np.array_equal(rot, np.eye(3))
-        how = (f"rotated by {_angle_to_x(t):.6g} rad to take the given clamp tangent "
-               f"{t.tolist()} to +x" if rotated else "not rotated (the given clamp tangent is "
-               "+x)")
-        return ClampFrame(origin, rot, t, "given", None, None, rotated,
-                          f"clamp frame: {where}; {how}")
-    t, se, unc = _estimate_tangent(p)
-    angle = _angle_to_x(t)
-    limit = max(float(tangent_tol), unc)
-    poor = ("; the data determine the clamp tangent poorly (uncertainty > 1e-3 rad): if the "
-            "clamp direction is known, give it (tangent=, --tangent)" if unc > 1e-3 else "")
-    if angle <= limit:
-        how = (f"not rotated: the estimated clamp tangent is +x within {angle:.2g} rad "
-               f"(<= max(tangent_tol, its uncertainty {unc:.2g} rad)){poor}")
-        return ClampFrame(origin, np.eye(3), t, "estimated", se, unc, False,
-                          f"clamp frame: {where}; {how}")
-    rot = _rotation_to_x(t)
-    how = (f"rotated by {angle:.6g} rad so that the clamp tangent estimated from the first "
-           f"{min(_TANGENT_STATIONS, p.shape[0])} stations ({np.round(t, 9).tolist()}, "
-           f"uncertainty {unc:.2g} rad) is +x; the loads were rotated the same way{poor}")
-    return ClampFrame(origin, rot, t, "estimated", se, unc, True,
-                      f"clamp frame: {where}; {how}")
+# ClampFrame and clamp_frame live in rodlaw.rod, beside invert_shape (re-exported here).
 
 
 # ============================================================================ estimating
@@ -991,7 +821,7 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
     Warns
     -----
     PoorFitWarning
-        A poor or unphysical law (module notes); also listed under ``warnings``.
+        A poor or unphysical law, or samples that identify only ``secant_stiffness``.
 
     Raises
     ------
@@ -1014,18 +844,12 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
                                                    given=not auto)
     name, chosen = selected["estimator"], candidates[selected["estimator"]]
     found = _judge(chosen, samples, label)
-    narrow = _narrow_range(samples, label)
     if chosen["law_relative_residual"] > _SUSPECT or found:
         _check_order(p, s_arr, f_file, m_file, method, tangent_tol, name, label, chosen)
-    if narrow is not None:
-        found.append(narrow[0])
     for text in found:
         warnings.warn(text, PoorFitWarning, stacklevel=2)
     result = _result(selected, candidates, samples, inv, frame, pc, (f_file, m_file, f, m),
                      notes, found, source, s_note, agreement)
-    result["identifiable"] = narrow is None
-    if narrow is not None:
-        result["secant_stiffness"] = narrow[1]
     if out_path is not None:
         shown = fitted if auto else {name: fitted[name]}
         _write_result(out_path, result, samples, pc, shown, name, source, render, start)
@@ -1047,6 +871,7 @@ def _result(selected: dict[str, Any], candidates: dict[str, Any], samples: Any, 
                  "valid only if the shape is loaded at its tip alone, by dead loads")
     name = selected["estimator"]
     chosen = candidates[name]
+    narrow = _narrow_range(samples, source or "points")
     return {
         "estimator": name,
         "stiffness_at_zero": chosen["stiffness_at_zero"],
@@ -1071,6 +896,8 @@ def _result(selected: dict[str, Any], candidates: dict[str, Any], samples: Any, 
                     "plane_normal": None if inv.plane_normal is None else
                     inv.plane_normal.tolist()},
         "sign_agreement": agreement,
+        "identifiable": narrow is None,
+        "secant_stiffness": None if narrow is None else narrow[1],
         "curvature_range": [float(samples.kappa.min()), float(samples.kappa.max())],
         "moment_range": [float(samples.moment.min()), float(samples.moment.max())],
         "candidates": candidates,
@@ -1226,6 +1053,9 @@ def _judge(chosen: dict[str, Any], samples: Any, label: str) -> list[str]:
     found = []
     name = chosen["estimator"]
     rel = chosen["law_relative_residual"]
+    narrow = _narrow_range(samples, label)
+    if narrow is not None:
+        found.append(narrow[0])
     offset = _zero_offset(samples)
     if offset is not None and abs(offset) > ZERO_OFFSET:
         found.append(
