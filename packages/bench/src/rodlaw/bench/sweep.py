@@ -146,7 +146,8 @@ def _connect(address: str, timeout: float) -> Any:
     thread.start()
     thread.join(timeout + 5.0)
     hint = ("check the address (e.g. tcp://10.0.0.5:8786) and that a dask.distributed "
-            "scheduler is running there, or run without --scheduler (on this machine)")
+            "scheduler is running there, or run without a scheduler (omit --scheduler: on "
+            "this machine)")
     if thread.is_alive():
         raise ValueError(f"scheduler {address!r}: something answers there but completed no "
                          f"dask handshake within {timeout + 5.0:g} s (not a dask.distributed "
