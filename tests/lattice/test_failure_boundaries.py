@@ -12,7 +12,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from rodlaw.lattice import (
@@ -139,11 +139,13 @@ unit = st.floats(-1.0, 1.0, allow_nan=False)
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(f=st.tuples(unit, unit, unit), m=st.tuples(unit, unit, unit),
        max_iter=st.integers(2, 30), steps=st.sampled_from(["auto", 1, 3]))
+@example(f=(0.0, 0.0, 0.0), m=(0.0, 0.0, 2.0755502954826035e-94), max_iter=2, steps="auto")
 def test_random_loads_converged_means_equilibrium(f, m, max_iter, steps) -> None:
     """Forces up to 0.05 and moments up to 0.1 (beyond buckling of the 10-cell column, and
     large rotations), with iteration limits tight enough that some solves must fail: whenever a
     result is reported converged, the out-of-balance force recomputed from the definitions is
-    within its tolerance; otherwise ConvergenceError is raised with an unconverged partial."""
+    within its tolerance; otherwise ConvergenceError is raised with an unconverged partial, or,
+    for a load too small for the node positions to resolve, a ValueError that says so."""
     force, moment = 0.05 * np.array(f), 0.1 * np.array(m)
     load = TipLoad(force=tuple(force), moment=tuple(moment))
     with warnings.catch_warnings():
@@ -153,6 +155,10 @@ def test_random_loads_converged_means_equilibrium(f, m, max_iter, steps) -> None
         except ConvergenceError as exc:
             assert exc.partial.converged is False
             assert "did not converge" in str(exc)
+            return
+        except ValueError as exc:  # a load whose response the positions cannot resolve
+            assert "too small to resolve" in str(exc)
+            assert np.linalg.norm(np.concatenate([force, moment])) < 1e-6
             return
     assert eq.converged and eq.load_factor == 1.0
     assert eq.residual <= eq.tolerance
