@@ -36,7 +36,13 @@ METHODS = ("newton", "arc-length", "relaxation")
 RESOLUTION = 1e6
 
 
-def _check_resolved(asm: Assembler, u: np.ndarray, converged: bool) -> None:
+def _load_norm(asm: Assembler) -> float:
+    """Norm of the full load over the free dofs, in the reference state."""
+    ref = asm.state(asm.full_positions(np.zeros(asm.n_free)))
+    return float(np.linalg.norm(asm.free_vector(asm.external(ref, 1.0))))
+
+
+def _check_resolved(asm: Assembler, u: np.ndarray, converged: bool, f_ext: float) -> None:
     """Refuse a load whose response the node positions cannot represent.
 
     Positions are stored in absolute coordinates, so they resolve a displacement only down to
@@ -47,8 +53,6 @@ def _check_resolved(asm: Assembler, u: np.ndarray, converged: bool) -> None:
     if not converged:
         return
     umax = float(np.max(np.abs(u))) if u.size else 0.0
-    f_ext = float(np.linalg.norm(asm.free_vector(asm.external(asm.state(
-        asm.full_positions(np.zeros_like(u))), 1.0))))
     if f_ext > 0 and umax < RESOLUTION * asm.position_roundoff:
         raise ValueError(
             f"load is too small to resolve: its largest displacement ({umax:.3g}) is below "
@@ -180,7 +184,7 @@ def solve_static(
     # the solvers test every residual, step and state for finiteness themselves: numpy's
     # floating-point warnings on the way (an overflowing iterate) would only be noise
     pr: PathResult | None = None
-    floor_limited, f_ext = False, 0.0
+    floor_limited, f_ext = False, _load_norm(asm)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
         if method == "relaxation":
             ropts = relaxation or RelaxationOptions()
@@ -194,8 +198,6 @@ def solve_static(
             factors, states = ([0.0, 1.0], [np.zeros_like(u), u]) if rr.converged else (
                 [0.0], [np.zeros_like(u)])
             info["damping"] = ropts.damping
-            f_ext = float(np.linalg.norm(asm.free_vector(asm.external(
-                asm.state(asm.full_positions(np.zeros_like(u))), 1.0))))
             floor_limited = rr.converged and tol > 10.0 * (atol + rtol * f_ext)
         else:
             pr = (arc_length(asm, lin, opts, arc or ArcLength()) if method == "arc-length"
@@ -208,7 +210,7 @@ def solve_static(
 
         u, lam_reached, converged, residual, tol, reason = _finite_state(
             asm, opts, u, lam_reached, converged, residual, tol, reason, factors, states)
-        _check_resolved(asm, u, converged)
+        _check_resolved(asm, u, converged, f_ext)
         if floor_limited:
             warnings.warn(
                 f"dynamic relaxation stopped at the residual's round-off floor ({tol:.3g}), "
