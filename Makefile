@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 UV     := $(VENV)/bin/uv
-PACKAGES := lattice rod estimators viz study bench
+PACKAGES := core lattice rod estimators viz study bench
 
 .PHONY: run test env peers lint suite isolated bench clean
 

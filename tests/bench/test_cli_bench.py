@@ -90,7 +90,7 @@ def test_unwritable_out_is_refused_before_the_work(tmp_path: Path,
                                                   monkeypatch: pytest.MonkeyPatch,
                                                   capsys: pytest.CaptureFixture[str]) -> None:
     import rodlaw.bench
-    from rodlaw.study import _output
+    from rodlaw.core import files as _output
 
     calls: list[int] = []
     monkeypatch.setattr(rodlaw.bench, "bench_tasks", lambda *a, **k: calls.append(1) or [])

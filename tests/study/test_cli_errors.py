@@ -260,7 +260,7 @@ def test_non_finite_numbers_become_null(monkeypatch: pytest.MonkeyPatch,
 
 
 def test_json_ready_is_one_recursive_sanitizer() -> None:
-    from rodlaw.study._output import json_ready, json_text
+    from rodlaw.core import json_ready, json_text
 
     value = {1: (np.float32(np.nan), [np.inf, -np.inf]), "a": np.array([[1.5, np.nan]]),
              "b": np.int64(3), "c": Path("x/y"), "d": np.bool_(True)}
@@ -300,7 +300,7 @@ def test_unwritable_output_is_refused_before_the_work(tmp_path: Path,
                                                       capsys: pytest.CaptureFixture[str]
                                                       ) -> None:
     import rodlaw.lattice
-    from rodlaw.study import _output
+    from rodlaw.core import files as _output
 
     calls: list[int] = []
     monkeypatch.setattr(rodlaw.lattice, "solve_static", lambda *a, **k: calls.append(1))
@@ -373,10 +373,11 @@ def test_poor_fit_warning_in_the_api(files: dict[str, Path]) -> None:
 def test_the_cli_method_list_matches_the_inverse() -> None:
     from rodlaw.rod.inverse import curvature
 
-    # the built-in methods (other tests register extra ones into the same registry)
-    registered = set(curvature.METHODS) | set(curvature._PLUGINS)
-    assert set(curvature.METHODS) | {"kalman", "gdm"} == set(cli.CURVATURE_METHODS)
-    assert set(cli.CURVATURE_METHODS) <= registered
+    # the built-in table first, then any plug-in other tests registered
+    names = cli.curvature_methods()
+    assert names[:len(curvature.METHODS)] == tuple(curvature.METHODS)
+    assert {"tikhonov", "spline", "savgol", "fd", "kalman", "gdm"} <= set(names)
+    assert names == curvature.method_names()
 
 
 # ---------------------------------------------------------------------- render

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from rodlaw.study._output import check_output
+from rodlaw.core import check_output
 from rodlaw.study.cli import main
 
 PROC = Path("/proc")
@@ -30,12 +30,16 @@ def test_a_writable_folder_passes_and_the_probe_is_removed(tmp_path: Path) -> No
 
 
 def test_the_probe_failing_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import tempfile
+    import os
 
-    def refuse(*args: object, **kwargs: object) -> None:
-        raise PermissionError("read-only file system")
+    real_open = os.open
 
-    monkeypatch.setattr(tempfile, "mkstemp", refuse)
+    def refuse(path: object, *args: object, **kwargs: object) -> int:
+        if ".rodlaw-probe-" in os.fspath(path):  # type: ignore[arg-type]
+            raise PermissionError("read-only file system")
+        return real_open(path, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(os, "open", refuse)
     with pytest.raises(ValueError, match="choose a writable location"):
         check_output(tmp_path / "x.npz", name="--save", folder=False)
 

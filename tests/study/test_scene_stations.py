@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rodlaw.study import MeasurementSpec, Scene, SceneError, load_scene, run_study
-from rodlaw.study.pipeline import _compute, _Timer
+from rodlaw.study.pipeline import compute_study
 from rodlaw.study.scene import MIN_STATIONS, station_counts
 
 SCENE = """\
@@ -103,21 +103,21 @@ def test_fewer_stations_feed_the_inverse_only(tmp_path: Path) -> None:
     paper = load_scene("paper")
     scene = replace(paper, estimators=("polynomial",),
                     measurement=MeasurementSpec(noise=1e-3, seed=3, stations=11))
-    state = _compute(scene, _Timer(), lambda msg: None)
-    measured = state["measured"][0]
-    s_all, c_all = state["calibration"][0].centerline()
+    study = compute_study(scene)
+    measured = study.calibration.measured[0]
+    s_all, c_all = study.calibration.equilibria[0].centerline()
     assert np.array_equal(measured.s, s_all[::3]) and measured.points.shape == (11, 3)
     assert np.array_equal(measured.points[0], c_all[0])  # the clamp stays exact
     assert 0 < np.max(np.abs(measured.points[1:] - c_all[3::3])) < 1e-2  # noisy elsewhere
-    m = state["metrics"]
+    m = study.metrics
     assert m["estimators"]["polynomial"]["n_samples"] == 11
     assert m["calibration"][0]["inverse"]["stations"] == 11
     assert m["scene"]["measurement"]["stations"] == 11
-    assert state["predictions"]["polynomial"][0].positions.shape == (31, 3)  # every station
+    assert study.validation.predictions["polynomial"][0].positions.shape == (31, 3)  # every station
     assert m["estimators"]["polynomial"]["validation"][0]["centerline_rms_error"] < 2e-3
     # with clamp_cells the samples of the first cells are left out: s = 3, 6, ..., 30
-    trimmed = _compute(replace(scene, clamp_cells=2), _Timer(), lambda msg: None)
-    assert trimmed["metrics"]["estimators"]["polynomial"]["n_samples"] == 10
+    trimmed = compute_study(replace(scene, clamp_cells=2))
+    assert trimmed.metrics["estimators"]["polynomial"]["n_samples"] == 10
 
 
 def test_study_with_fewer_stations_runs(tmp_path: Path) -> None:
@@ -131,5 +131,5 @@ def test_study_with_fewer_stations_runs(tmp_path: Path) -> None:
     assert metrics["calibration"][0]["inverse"]["stations"] == 5
     assert metrics["estimators"]["polynomial"]["validation"][0]["centerline_rms_error"] < 1e-2
     assert "centerline at 5 stations" in (result.out / "report.md").read_text()
-    full = _compute(load_scene(write(tmp_path, noise=1e-4)), _Timer(), lambda msg: None)
-    assert full["metrics"]["estimators"]["polynomial"]["n_samples"] == 9
+    full = compute_study(load_scene(write(tmp_path, noise=1e-4)))
+    assert full.metrics["estimators"]["polynomial"]["n_samples"] == 9

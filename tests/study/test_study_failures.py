@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from rodlaw.estimators import DEFAULT_RULE, select
 from rodlaw.study import SceneError, StudyConvergenceError, load_scene, pipeline, run_study
 from rodlaw.study.cli import main
 from rodlaw.study.pipeline import CalibrationShapeError
@@ -143,9 +144,10 @@ def _est(cv: float, chosen: str = "basis by CV") -> dict[str, Any]:
 
 def test_select_picks_the_best_candidate_that_is_not_excluded() -> None:
     ests = {"a": _est(1e-9), "b": _est(2e-9), "c": _est(float("nan")), "d": _est(5e-9)}
-    sel = pipeline._select(ests, {"a": ["its prediction of validation load 1 failed: x"],
-                                  "b": [], "c": [], "d": [], "e": ["the fit failed: y"]},
-                           ["a", "b", "c", "d", "e"])
+    sel = select(ests, rule=DEFAULT_RULE,
+                 exclusions={"a": ["its prediction of validation load 1 failed: x"],
+                             "b": [], "c": [], "d": [], "e": ["the fit failed: y"]},
+                 order=["a", "b", "c", "d", "e"])
     assert sel["estimator"] == "b" and sel["chosen"] == "basis by CV"
     assert {"estimator", "chosen", "by", "candidates"} <= set(sel)
     cand = {c["estimator"]: c for c in sel["candidates"]}
@@ -159,7 +161,8 @@ def test_select_picks_the_best_candidate_that_is_not_excluded() -> None:
 
 
 def test_select_names_no_estimator_when_every_candidate_is_excluded() -> None:
-    sel = pipeline._select({"a": _est(1e-9)}, {"a": ["its stiffness ... <= 0"]}, ["a"])
+    sel = select({"a": _est(1e-9)}, rule=DEFAULT_RULE,
+                 exclusions={"a": ["its stiffness ... <= 0"]}, order=["a"])
     assert sel["estimator"] is None and sel["score"] is None
     assert sel["candidates"][0]["excluded"]
 
@@ -248,8 +251,7 @@ def test_paper_scene_with_frames_completes_without_the_laws_that_fail() -> None:
                     estimators=("polynomial", "ridge"), output_error="none")
     with warnings.catch_warnings(record=True):  # run_study records rodlaw's warnings as notes
         warnings.simplefilter("always")
-        state = pipeline._compute(scene, pipeline._Timer(), lambda msg: None)
-    m = state["metrics"]
+        m = pipeline.compute_study(scene).metrics
     assert m["converged"] is True and m["failures"] == []
     sel = m["selected"]
     assert sel["estimator"] is not None
@@ -372,7 +374,7 @@ def _no_work(monkeypatch: pytest.MonkeyPatch) -> None:
     def compute(*args: Any, **kwargs: Any) -> Any:
         raise AssertionError("the study ran before its output path was checked")
 
-    monkeypatch.setattr(pipeline, "_compute", compute)
+    monkeypatch.setattr(pipeline, "calibrate", compute)  # the study's first step
 
 
 def test_output_below_a_file_or_on_a_file_is_refused_before_work(

@@ -151,7 +151,7 @@ def run_bench(names: Sequence[str] = ("all",), out: str | Path = "bench-out",
     """
     import time
 
-    from rodlaw.study._output import check_output
+    from rodlaw.core import check_output
 
     from .report import compare, write_report
     from .sweep import run_sweep

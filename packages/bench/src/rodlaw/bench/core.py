@@ -27,7 +27,6 @@ import logging
 import math
 import os
 import statistics
-import tempfile
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -35,6 +34,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from rodlaw.core import write_text_atomic
 
 __all__ = ["COLUMNS", "Task", "Timing", "blas_threads", "measure", "read_csv", "row", "run_task",
            "skipped", "write_csv_atomic", "write_text_atomic"]
@@ -216,7 +217,8 @@ def _cell(value: Any) -> str:
 
 
 def write_csv_atomic(path: str | os.PathLike[str], rows: Iterable[Mapping[str, Any]]) -> Path:
-    """Write the rows (columns :data:`COLUMNS`) through a temporary file and a rename."""
+    """Write the rows (columns :data:`COLUMNS`) whole or not at all
+    (:func:`rodlaw.core.write_text_atomic`; ``write_text_atomic`` is re-exported here)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
@@ -225,20 +227,6 @@ def write_csv_atomic(path: str | os.PathLike[str], rows: Iterable[Mapping[str, A
     for r in rows:
         w.writerow([_cell(r.get(c)) for c in COLUMNS])
     return write_text_atomic(p, buf.getvalue())
-
-
-def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
-    """Write ``text`` (UTF-8) through a temporary file in the same folder and a rename."""
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return p
 
 
 def read_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

@@ -85,7 +85,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import json
 import logging
 import math
 import time
@@ -97,6 +96,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rodlaw.core import json_ready, json_text, vector3, write_text_atomic
 from rodlaw.rod import elastica_tip
 
 __all__ = [
@@ -147,10 +147,7 @@ def _positive(name: str, value: float) -> float:
 
 
 def _force3(force: ArrayLike) -> NDArray[np.float64]:
-    f = np.asarray(force, dtype=float)
-    if f.shape != (3,) or not np.all(np.isfinite(f)):
-        raise ValueError(f"force must be 3 finite numbers (Fx, Fy, Fz), got {force!r}")
-    return f
+    return vector3(force, "force")
 
 
 def reference_tip(length: float, EI: float, force: ArrayLike) -> NDArray[np.float64]:
@@ -429,9 +426,7 @@ def elastica_cantilever(
     if isinstance(check_every, bool) or not isinstance(check_every, (int, np.integer)) \
             or check_every < 1:
         raise ValueError(f"check_every must be an integer >= 1, got {check_every!r}")
-    ref = reference_tip(length, EI, f) if reference is None else np.asarray(reference, float)
-    if ref.shape != (3,) or not np.all(np.isfinite(ref)):
-        raise ValueError(f"reference must be 3 finite numbers, got {reference!r}")
+    ref = reference_tip(length, EI, f) if reference is None else vector3(reference, "reference")
 
     warm = _warm_up() if warm_up else None
     t0 = time.perf_counter()
@@ -524,19 +519,11 @@ def jsonable(res: dict[str, Any], *, history: bool = True) -> dict[str, Any]:
     Returns
     -------
     dict
-        Arrays as lists, tolerance keys as strings (``"0.01"``).
+        Arrays as lists, tolerance keys as strings (``"0.01"``), non-finite numbers as None
+        (:func:`rodlaw.core.json_ready`).
     """
-    out: dict[str, Any] = {}
-    for key, val in res.items():
-        if key.startswith("history_") and not history:
-            continue
-        if isinstance(val, np.ndarray):
-            out[key] = val.tolist()
-        elif key in ("time_to_tol", "steps_to_tol", "first_below"):
-            out[key] = {str(t): v for t, v in val.items()}
-        else:
-            out[key] = val
-    return out
+    return json_ready({key: val for key, val in res.items()
+                       if history or not key.startswith("history_")})
 
 
 def sweep(
@@ -680,9 +667,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"closed-form tip = ({ref[0]:.6f}, {ref[1]:.6f}, {ref[2]:.6f})")
     print(_table(rows, tols))
     if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps([jsonable(r) for r in rows], indent=1),
-                             encoding="utf-8")
+        write_text_atomic(args.json, json_text([jsonable(r) for r in rows], indent=1),
+                          parents=True)
         print(f"wrote {args.json}")
     return 0
 

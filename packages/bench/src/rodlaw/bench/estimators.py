@@ -45,6 +45,8 @@ from typing import Any
 
 import numpy as np
 
+from rodlaw.viz.shapes import centerline_error
+
 from .core import Task, Timing, measure, row, skipped
 
 __all__ = ["FAMILY", "SofteningLaw", "noise_case", "sweep_estimator", "tasks"]
@@ -230,7 +232,8 @@ def _point(problem: _Problem, estimator: str, param: str, value: Any, noise: flo
                       error_measure=VALIDATION_MEASURE, reference=VALIDATION_REFERENCE,
                       **common)
         else:
-            d = np.linalg.norm(positions - problem.val_positions, axis=1) / LENGTH
+            d = centerline_error((problem.val_s, problem.val_positions),
+                                 (problem.val_s, positions), length=LENGTH)[1]
             val = row(FAMILY, estimator, f"{case} (validation)", timing=timing,
                       error=float(np.sqrt(np.mean(d * d))), error_measure=VALIDATION_MEASURE,
                       reference=VALIDATION_REFERENCE,

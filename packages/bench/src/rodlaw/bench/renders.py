@@ -88,10 +88,10 @@ def run(repeats: int, large_repeats: int, folder: Path) -> dict[str, Any]:
     from rodlaw.lattice import Equilibrium, Lattice, TipLoad, solve_static
     from rodlaw.rod import LinearLaw, Rod, solve_forward
     from rodlaw.viz import render_gif, render_png
-    from rodlaw.viz.render import _pyvista
+    from rodlaw.viz.render import offscreen_pyvista
 
     t0 = time.perf_counter()
-    _pyvista()
+    offscreen_pyvista()
     import pyvista.plotting  # what the first render would import
 
     heavy_s = time.perf_counter() - t0

@@ -447,7 +447,9 @@ def chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str], *,
                  color="0.4")
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save_atomic(fig, p)
+    from rodlaw.viz import save_figure
+
+    return save_figure(fig, p, dpi=fig.dpi)
 
 
 def _fit_line(ax: Any, n: np.ndarray, exponent: float, prefactor: float, colour: str,
@@ -457,9 +459,3 @@ def _fit_line(ax: Any, n: np.ndarray, exponent: float, prefactor: float, colour:
     x = np.geomspace(n.min(), n.max(), 50)
     ax.plot(x, prefactor * x**exponent, "--", color=colour, lw=1.0,
             label=f"{what} $\\propto N^{{{exponent:.2f}}}$ (least squares)")
-
-
-def _save_atomic(fig: Any, p: Path) -> Path:
-    from rodlaw.viz import save_figure
-
-    return save_figure(fig, p, dpi=fig.dpi)

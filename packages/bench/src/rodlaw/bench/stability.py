@@ -268,7 +268,9 @@ def predict(law: Any, ei0: float) -> float:
     rod = Rod(length=p.length, bending=(law, law), torsion=LinearLaw(max(ei0, 1e-12)))
     sol = solve_forward(rod, force=VAL_FORCE, moment=VAL_MOMENT, stations=p.val_s,
                         rtol=ROD_RTOL, atol=ROD_ATOL)
-    d = np.linalg.norm(np.asarray(sol.positions, dtype=float) - p.val_points, axis=1) / p.length
+    from rodlaw.viz.shapes import centerline_error
+
+    d = centerline_error((p.val_s, p.val_points), sol, length=p.length)[1]
     return float(np.sqrt(np.mean(d * d)))
 
 
@@ -547,7 +549,7 @@ def chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str], *,
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
-    from .scaling import _save_atomic
+    from rodlaw.viz import save_figure
 
     p = Path(path)
     if p.suffix.lower() not in (".png", ".svg", ".pdf"):
@@ -609,7 +611,7 @@ def chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str], *,
                  fontsize=6, color="0.4")
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save_atomic(fig, p)
+    return save_figure(fig, p, dpi=fig.dpi)
 
 
 def _cmap(name: str) -> Callable[[Any], Any]:

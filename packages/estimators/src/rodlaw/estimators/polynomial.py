@@ -19,9 +19,10 @@ from numpy.polynomial import chebyshev, legendre
 
 from .base import BasisEstimator, column_domain
 
-__all__ = ["OrthoPolyBasis", "PolynomialEstimator"]
+__all__ = ["POLYNOMIAL_KINDS", "OrthoPolyBasis", "PolynomialEstimator"]
 
-_KINDS = {"legendre": (legendre.legvander, legendre.legder),
+#: The orthogonal polynomial families by name: (Vandermonde matrix, derivative) functions.
+POLYNOMIAL_KINDS = {"legendre": (legendre.legvander, legendre.legder),
           "chebyshev": (chebyshev.chebvander, chebyshev.chebder)}
 
 
@@ -59,7 +60,7 @@ class OrthoPolyBasis:
         return 0.5 * (self.hi - self.lo)
 
     def _vander(self, t: np.ndarray) -> np.ndarray:
-        return _KINDS[self.kind][0](t, max(self.degrees))
+        return POLYNOMIAL_KINDS[self.kind][0](t, max(self.degrees))
 
     def raw(self, x: np.ndarray) -> np.ndarray:
         t = (np.asarray(x, dtype=float) - self.center) / self.half
@@ -71,7 +72,8 @@ class OrthoPolyBasis:
     def raw_deriv(self, x: np.ndarray) -> np.ndarray:
         t = (np.asarray(x, dtype=float) - self.center) / self.half
         m = max(self.degrees)
-        d_coef = _KINDS[self.kind][1](np.eye(m + 1), axis=0)  # (m, m + 1): derivative of each P_j
+        # (m, m + 1): the derivative of each P_j
+        d_coef = POLYNOMIAL_KINDS[self.kind][1](np.eye(m + 1), axis=0)
         v = self._vander(t)[:, :m] @ d_coef if m > 0 else np.zeros((t.size, 1))
         return v[:, list(self.degrees)] / self.half
 
@@ -153,7 +155,7 @@ class PolynomialEstimator(BasisEstimator):
         self.regress = regress
 
     def _candidates(self) -> list[int]:
-        if self.kind not in _KINDS:
+        if self.kind not in POLYNOMIAL_KINDS:
             raise ValueError(f"kind must be 'legendre' or 'chebyshev', got {self.kind!r}")
         if self.degree is not None:
             if not (isinstance(self.degree, int | np.integer) and self.degree >= 1):

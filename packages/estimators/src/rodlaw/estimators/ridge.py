@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .base import AdditiveModel, BasisEstimator, Candidate, rounding_floor
-from .polynomial import _KINDS, poly_degrees, scaled_poly_basis
+from .polynomial import POLYNOMIAL_KINDS, poly_degrees, scaled_poly_basis
 from .selection import Folds, fold_summary, holdout_residuals, is_partition, one_se_rule
 
 __all__ = ["RidgeEstimator", "legendre_roughness"]
@@ -95,7 +95,7 @@ class RidgeEstimator(BasisEstimator):
 
     # -- hooks ------------------------------------------------------------------
     def _candidates(self) -> list[float]:
-        if self.kind not in _KINDS:
+        if self.kind not in POLYNOMIAL_KINDS:
             raise ValueError(f"kind must be 'legendre' or 'chebyshev', got {self.kind!r}")
         if not (isinstance(self.degree, int | np.integer) and self.degree >= 2):
             raise ValueError(f"degree must be an integer >= 2, got {self.degree!r}")

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sklearn.model_selection import GroupKFold, LeaveOneGroupOut
 
 __all__ = [
     "Folds",
@@ -119,6 +118,9 @@ def make_folds(n: int, *, cv: Any = 5, groups: np.ndarray | None = None,
             raise ValueError(f"cv must be an integer >= 2 (number of folds), got {cv}")
         n_groups = 0 if groups is None else np.unique(groups).size
         if n_groups >= 2:
+            # scikit-learn's model_selection costs about 0.15 s to import: only where used
+            from sklearn.model_selection import GroupKFold, LeaveOneGroupOut
+
             k = min(int(cv), n_groups)
             splitter = LeaveOneGroupOut() if k == n_groups else GroupKFold(n_splits=k)
             splits = [(np.asarray(tr), np.asarray(te))

@@ -1,4 +1,7 @@
-"""Input validation shared by the lattice modules (private)."""
+"""Input validation shared by the lattice modules (private).
+
+The 3-vector check is :func:`rodlaw.core.vector3`, shared by every rodlaw package.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +9,8 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+
+from rodlaw.core import vector3
 
 #: Largest magnitude of any input the solve multiplies and squares: node coordinates, spacing,
 #: stiffness, stiffness x rest length (the force that stretches a spring by 100 %), and tip
@@ -19,28 +24,10 @@ MAX_MAGNITUDE = 1e100
 MIN_MAGNITUDE = 1e-100
 
 
-def vector3(value: object, name: str) -> np.ndarray:
-    """Return ``value`` as a finite float array of shape (3,), or raise ValueError naming it."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be 3 finite numbers (x, y, z), got {value!r}") from exc
-    if arr.shape != (3,):
-        raise ValueError(f"{name} must be 3 finite numbers (x, y, z), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
-
-
 def load_vector3(value: object, name: str) -> np.ndarray:
     """A finite 3-vector whose magnitude is at most :data:`MAX_MAGNITUDE`, or ValueError."""
-    arr = vector3(value, name)
-    size = math.hypot(*arr.tolist())  # scaled: no overflow for components near 1e308
-    if not size <= MAX_MAGNITUDE:
-        raise ValueError(
-            f"{name} must have magnitude at most {MAX_MAGNITUDE:g} (larger loads overflow the "
-            f"solve's norms and products), got |{name}| = {size:.3g}")
-    return arr
+    return vector3(value, name, max_norm=MAX_MAGNITUDE,
+                   why="larger loads overflow the solve's norms and products")
 
 
 def magnitude_range(value: float, name: str, what: str = "") -> float:

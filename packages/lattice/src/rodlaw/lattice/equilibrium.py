@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
-import tempfile
 import zipfile
 import zlib
 from dataclasses import dataclass, field
@@ -15,6 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from rodlaw.core import atomic_file, json_ready
 
 from .geometry import Lattice
 from .loads import NodalLoad, TipLoad, load_from_dict
@@ -259,31 +259,16 @@ class Equilibrium:
             "fixed": lat.fixed, "family": lat.family, "cell": lat.cell,
             "positions": self.positions, "residual_history": self.residual_history,
             "path_factors": self.path_factors, "path_positions": self.path_positions,
-            "meta": np.array(json.dumps(meta, default=_json_default)),
+            "meta": np.array(json.dumps(json_ready(meta, finite=False))),
         }
         if lat.layers is not None:
             arrays["layers"] = lat.layers
-        created: list[Path] = []
-        tmp: str | None = None
         try:
-            missing = [p for p in (path.parent, *path.parent.parents) if not p.exists()]
-            for folder in reversed(missing):
-                folder.mkdir()
-                created.append(folder)
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
-            with os.fdopen(fd, "wb") as fh:
+            with atomic_file(path, parents=True) as tmp, open(tmp, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
-            os.replace(tmp, path)
-        except BaseException as exc:
-            if tmp is not None:
-                Path(tmp).unlink(missing_ok=True)
-            for folder in reversed(created):
-                with contextlib.suppress(OSError):
-                    folder.rmdir()
-            if isinstance(exc, OSError):
-                reason = exc.strerror or str(exc) or type(exc).__name__
-                raise _os_error(exc, f"cannot write {path}: {reason}") from exc
-            raise
+        except OSError as exc:
+            reason = exc.strerror or str(exc) or type(exc).__name__
+            raise _os_error(exc, f"cannot write {path}: {reason}") from exc
         return path
 
     @staticmethod
@@ -439,11 +424,3 @@ def _os_error(exc: OSError, message: str) -> OSError:
         return type(exc)(message)
     except Exception:  # pragma: no cover - an OSError subclass with another signature
         return OSError(message)
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot store {type(obj).__name__} in the result metadata")

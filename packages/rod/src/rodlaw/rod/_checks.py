@@ -1,30 +1,20 @@
-"""Input checks and the warning class shared by the rod modules (forward and inverse)."""
+"""Input checks and the warning class shared by the rod modules (forward and inverse).
+
+The 3-vector check is :func:`rodlaw.core.vector3` (public here as ``rodlaw.rod.vector3``),
+shared by every rodlaw package.
+"""
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
+
+from rodlaw.core import vector3 as vector3  # re-exported: the rod modules' check
 
 
 class RodWarning(UserWarning):
     """A warning that rodlaw.rod raises on purpose."""
-
-
-def vector3(value: Any, name: str) -> np.ndarray:
-    """``value`` as a float array of shape (3,); ValueError naming ``name`` otherwise.
-
-    The check every rodlaw function taking a force, moment or point applies (public as
-    ``rodlaw.rod.vector3`` so that the other packages give the same message).
-    """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be 3 finite numbers (x, y, z), got {value!r}") from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be 3 finite numbers (x, y, z), got {value!r}")
-    return arr
 
 
 #: Range of lengths and stiffnesses the solvers accept: products such as |F| L^2 / EI stay

@@ -95,25 +95,35 @@ def tabulate(est: Any, lo: float, hi: float) -> TabulatedFit:
                         str(getattr(est, "selection_", "")))
 
 
-def draw(jobs: Sequence[tuple[str, dict[str, Any]]]) -> list[str]:
-    """Draw chart jobs ``("law" | "centerline", kwargs of law_chart / centerline_chart)``."""
+def draw(jobs: Sequence[tuple[str, dict[str, Any]]], *, clear: bool = True) -> list[str]:
+    """Draw chart jobs ``("law" | "centerline", kwargs of law_chart / centerline_chart)``.
+
+    ``clear`` frees each figure at once (the helper process, which exits after its few charts,
+    skips it: 0.02 s a chart).
+    """
     from rodlaw.viz import centerline_chart, law_chart
 
     written = []
     for kind, kwargs in jobs:
         fn = law_chart if kind == "law" else centerline_chart
         fig = fn(**kwargs)
-        with contextlib.suppress(Exception):
-            fig.clear()
+        if clear:
+            with contextlib.suppress(Exception):
+                fig.clear()
         written.append(str(kwargs["path"]))
     return written
 
 
 def _warm_up() -> None:
-    """Import what the charts use and draw a small figure with text (loads the fonts)."""
+    """Import what the charts use and draw a small figure with text (loads the fonts).
+
+    Not scipy: the study's rod predictions are solved at the lattice's stations, so the
+    centerline chart compares them station by station without interpolating
+    (:func:`rodlaw.viz.centerline_error`); scipy.interpolate, about as slow to import as
+    matplotlib, loads only for a chart that needs it.
+    """
     import io
 
-    import scipy.interpolate  # noqa: F401  (centerline_chart)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -128,8 +138,13 @@ def _warm_up() -> None:
     fig.savefig(io.BytesIO(), format="png")
 
 
-def serve() -> None:  # pragma: no cover - runs in the helper process
-    """The helper process: import matplotlib, read the jobs, draw them, report in JSON."""
+def serve(*, exit_process: bool = True) -> None:  # pragma: no cover - the helper process
+    """The helper process: import matplotlib, read the jobs, draw them, report in JSON.
+
+    With ``exit_process`` it then ends the process at once (``os._exit``): the charts are
+    written and closed, the reply flushed, and the interpreter's teardown with matplotlib
+    loaded (0.1 s) would only delay the study, which waits for the helper to exit.
+    """
     start = time.perf_counter()
     try:
         _warm_up()  # matplotlib, fonts and the first draw, while the study computes
@@ -142,7 +157,7 @@ def serve() -> None:  # pragma: no cover - runs in the helper process
             except EOFError:
                 break
             t0 = time.perf_counter()
-            files += draw(jobs)
+            files += draw(jobs, clear=False)
             drawing += time.perf_counter() - t0
         reply = {"ok": True, "files": files, "import_seconds": ready,
                  "draw_seconds": drawing}
@@ -151,6 +166,9 @@ def serve() -> None:  # pragma: no cover - runs in the helper process
                  "traceback": traceback.format_exc()}
     sys.stdout.write(json.dumps(reply) + "\n")
     sys.stdout.flush()
+    if exit_process:
+        sys.stderr.flush()
+        os._exit(0)
 
 
 class ChartWorker:

@@ -35,7 +35,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn, TextIO
 
-from ._output import check_output, json_text
+from rodlaw.core import check_output, json_text
 
 __all__ = ["main"]
 
@@ -522,12 +522,18 @@ def _add_estimate(sub: argparse._SubParsersAction) -> None:
 
 #: The curvature methods of the inverse (rodlaw.rod.curvature: METHODS and the filters
 #: registered by rodlaw.rod.inverse; a test keeps the two in step).
-CURVATURE_METHODS = ("tikhonov", "spline", "savgol", "fd", "kalman", "gdm")
+def curvature_methods() -> tuple[str, ...]:
+    """The names ``--method`` accepts: the inverse's table (:data:`rodlaw.rod.inverse.curvature.
+    METHODS`) and any registered plug-in method, read when the command runs."""
+    from rodlaw.rod.inverse.curvature import method_names
+
+    return method_names()
 
 
 def _run_estimate(args: argparse.Namespace, out: _Sink) -> int:
-    if args.method not in CURVATURE_METHODS:
-        raise BadInput(f"--method must be one of {', '.join(CURVATURE_METHODS)} (the curvature "
+    methods = curvature_methods()
+    if args.method not in methods:
+        raise BadInput(f"--method must be one of {', '.join(methods)} (the curvature "
                        f"method of the inverse), got {args.method!r}", "--method")
     if args.out is not None:
         try:

@@ -13,24 +13,8 @@ The assumption everything rests on
     Distributed loads (gravity, contact, a solvent's drag) break it, and the law comes out
     wrong without any warning that could detect it from the shape.
 
-File formats (:func:`read_shape`)
-    CSV (``.csv``, ``.txt``, ``.dat``)
-        One station per line, fields separated by commas (or, on lines without a comma,
-        by blanks); blank lines and lines starting with ``#`` are skipped. An optional
-        header names the columns: ``x,y,z`` or, with the arc length, ``s,x,y,z`` (any
-        order, case-insensitive). Without a header the file must have exactly 3 columns
-        x, y, z (4 columns need a header saying which one is s).
-    NPZ (``.npz``)
-        An array ``points`` of shape (n, 3) and optionally ``s`` of shape (n,), or three
-        1-D arrays ``x``, ``y``, ``z`` (and optionally ``s``).
-    VTK polyline (``.vtu``, ``.vtk``, ``.vtp``)
-        Points joined by line or polyline cells into one unbranched chain (files written
-        by :func:`rodlaw.viz.write_vtk` for a rod solution, ParaView, VMD, ...); point data
-        ``s`` is used as the arc length when present. The chain starts at its end with the
-        smaller ``s`` (without ``s``: the smaller point index); a file without line cells is
-        taken in point order. ``.vtu`` and ``.vtk`` are read with meshio, falling back to
-        VTK's own readers (pyvista) for what meshio cannot read (legacy POLYDATA, polyline
-        cells); ``.vtp`` with pyvista.
+File formats (:func:`read_shape`, which is :func:`rodlaw.viz.read_shape`)
+    CSV, NPZ and VTK polylines, as documented in :mod:`rodlaw.viz.shapes`.
     The arc length ``s``, when given, is measured from the first station (an offset is
     removed); without it the arc length is estimated: the shape is inverted once with the
     cumulative chord length, each chord is then taken as a circular arc of the curvature
@@ -136,26 +120,22 @@ Outputs
 
 from __future__ import annotations
 
-import contextlib
-import csv
 import io
 import logging
 import math
 import os
-import secrets
-import shutil
 import time
 import warnings
-import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rodlaw.core import AtomicFolder, check_output, json_ready, json_text
 from rodlaw.rod import ClampFrame, clamp_frame
-
-from ._output import check_output, json_ready, json_text
+from rodlaw.viz import check_shape, read_shape
+from rodlaw.viz.shapes import MAX_MAGNITUDE, MIN_STATIONS
 
 __all__ = [
     "MAX_MAGNITUDE",
@@ -174,11 +154,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-MIN_STATIONS = 5
 OUTPUT_FILES = ("law.png", "samples.csv", "result.json")
-#: Largest magnitude of a coordinate or a load component, and smallest extent of a shape:
-#: beyond them squares and products of lengths overflow or underflow in double precision.
-MAX_MAGNITUDE = 1e100
 #: A law whose RMS residual exceeds this fraction of the largest |moment| explains the
 #: samples poorly (module notes).
 POOR_FIT = 0.02
@@ -197,388 +173,10 @@ class PoorFitWarning(UserWarning):
     with ``pytest.warns``); the same text is listed under ``warnings`` in the result.
     """
 
-CSV_SUFFIXES = (".csv", ".txt", ".dat")
-NPZ_SUFFIXES = (".npz",)
-VTK_SUFFIXES = (".vtu", ".vtk", ".vtp")
-
-_CHORD_SLACK = 1.1  # a chord may exceed its arc-length step by this factor (noise) at most
-_VTK_LINE, _VTK_POLY_LINE, _VTK_VERTEX, _VTK_POLY_VERTEX = 3, 4, 1, 2
-
 
 # ============================================================================ reading
-def read_shape(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray | None]:
-    """Read a measured centerline from a CSV, NPZ or VTK polyline file.
-
-    Parameters
-    ----------
-    path : path-like
-        ``.csv`` / ``.txt`` / ``.dat``, ``.npz``, or ``.vtu`` / ``.vtk`` / ``.vtp`` (the
-        formats are described in the module notes).
-
-    Returns
-    -------
-    points : ndarray of shape (n, 3)
-        Stations in the file's frame (length units), the clamp first; n >= 5.
-    s : ndarray of shape (n,) or None
-        Arc length from the first station (length units, strictly increasing from 0), if
-        the file has it.
-
-    Raises
-    ------
-    ValueError
-        The file is missing, unreadable, malformed, non-numeric, holds NaN or infinity,
-        fewer than 5 stations, or stations out of order; the message names the file.
-    """
-    p = Path(path)
-    where = str(p)
-    if not p.exists():
-        raise ValueError(f"{where}: no such file")
-    if p.is_dir():
-        raise ValueError(f"{where}: is a folder, not a shape file")
-    suffix = p.suffix.lower()
-    if suffix in CSV_SUFFIXES:
-        points, s = _read_csv(p)
-    elif suffix in NPZ_SUFFIXES:
-        points, s = _read_npz(p)
-    elif suffix in VTK_SUFFIXES:
-        points, s = _read_vtk(p)
-    else:
-        known = ", ".join(CSV_SUFFIXES + NPZ_SUFFIXES + VTK_SUFFIXES)
-        raise ValueError(f"{where}: unknown shape format {suffix or '(no suffix)'!r}; use one "
-                         f"of {known}")
-    points, s = _check_shape(points, s, where)
-    log.info("%s: %d stations%s", where, points.shape[0], ", with s" if s is not None else "")
-    return points, s
-
-
-def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
-    where = str(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise ValueError(f"{where}: not a text (UTF-8) CSV file") from None
-    except OSError as exc:
-        raise ValueError(f"{where}: cannot read it ({exc.strerror or exc})") from None
-    rows: list[tuple[int, list[str]]] = []
-    for number, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        fields = next(csv.reader([line])) if "," in line else line.split()
-        rows.append((number, [f.strip() for f in fields]))
-    if not rows:
-        raise ValueError(f"{where}: empty (no data rows; expected columns x,y,z or s,x,y,z)")
-    first_line, first = rows[0]
-    if any(not _is_number(f) for f in first):
-        columns = _csv_header(first, where, first_line)
-        rows = rows[1:]
-        if not rows:
-            raise ValueError(f"{where}: has a header ({','.join(first)}) but no data rows")
-    elif len(first) == 3:
-        columns = ["x", "y", "z"]
-    elif len(first) == 4:
-        raise ValueError(f"{where}: 4 columns but no header: add a header line naming them, "
-                         "e.g. s,x,y,z (a 4th column is taken as the arc length s only when "
-                         "the header says so)")
-    else:
-        raise ValueError(f"{where}: line {first_line} has {len(first)} column(s); expected 3 "
-                         "(x,y,z) without a header, or a header naming x,y,z and optionally s")
-    data = np.empty((len(rows), len(columns)))
-    for i, (number, fields) in enumerate(rows):
-        if len(fields) != len(columns):
-            raise ValueError(f"{where}: line {number} has {len(fields)} column(s), expected "
-                             f"{len(columns)} ({','.join(columns)})")
-        for j, f in enumerate(fields):
-            try:
-                data[i, j] = float(f)
-            except ValueError:
-                raise ValueError(f"{where}: line {number}, column {columns[j]!r}: not a number "
-                                 f"({f!r})") from None
-        if not np.all(np.isfinite(data[i])):
-            j = int(np.flatnonzero(~np.isfinite(data[i]))[0])
-            raise ValueError(f"{where}: line {number}, column {columns[j]!r}: NaN or infinity "
-                             f"({fields[j]!r}); every value must be finite")
-    index = {name: j for j, name in enumerate(columns)}
-    points = data[:, [index["x"], index["y"], index["z"]]]
-    s = data[:, index["s"]] if "s" in index else None
-    return points, s
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _csv_header(fields: list[str], where: str, line: int) -> list[str]:
-    names = [f.lower() for f in fields]
-    valid = {"s", "x", "y", "z"}
-    unknown = [f for f, n in zip(fields, names, strict=True) if n not in valid]
-    if unknown:
-        raise ValueError(f"{where}: line {line}: unknown column(s) {unknown} in the header "
-                         f"{','.join(fields)!r} (or non-numeric values in the first row); valid "
-                         "columns are s, x, y, z: x,y,z or s,x,y,z")
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise ValueError(f"{where}: line {line}: column(s) {dup} named twice in the header")
-    missing = [n for n in ("x", "y", "z") if n not in names]
-    if missing:
-        raise ValueError(f"{where}: line {line}: the header lacks column(s) {missing}; it must "
-                         "name x, y and z (and optionally s)")
-    return names
-
-
-def _read_npz(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
-    where = str(path)
-    try:
-        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as npz:  # fh closed
-            arrays = {k: npz[k] for k in npz.files}
-    except ValueError as exc:
-        # numpy's messages for pickled content suggest loading it unsafely: never pass that on
-        why = ("numpy reads it as pickled Python objects, which rodlaw never loads"
-               if "pickle" in str(exc).lower() else "not numpy's .npz format")
-        raise ValueError(f"{where}: not a readable .npz file ({why}); save the centerline "
-                         "with numpy.savez as an array named points, of shape (n, 3) and "
-                         "dtype float") from None
-    except (OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{where}: not a readable .npz file ({exc})") from None
-    found = ", ".join(sorted(arrays)) or "none"
-    has_points = "points" in arrays
-    has_xyz = all(k in arrays for k in ("x", "y", "z"))
-    if has_points and has_xyz:
-        raise ValueError(f"{where}: holds both 'points' and 'x', 'y', 'z'; keep one of them")
-    if has_points:
-        points = _numeric(arrays["points"], where, "points")
-        if points.ndim != 2 or points.shape[1] != 3:
-            raise ValueError(f"{where}: array 'points' must have shape (n, 3), got "
-                             f"{points.shape}")
-    elif has_xyz:
-        cols = [_numeric(arrays[k], where, k) for k in ("x", "y", "z")]
-        if any(c.ndim != 1 for c in cols) or len({c.shape for c in cols}) != 1:
-            raise ValueError(f"{where}: arrays 'x', 'y', 'z' must be 1-D of one length, got "
-                             f"shapes {[c.shape for c in cols]}")
-        points = np.column_stack(cols)
-    else:
-        raise ValueError(f"{where}: no centerline: expected an array 'points' of shape (n, 3) "
-                         f"or arrays 'x', 'y', 'z' (and optionally 's'); found: {found}")
-    s = None
-    if "s" in arrays:
-        s = _numeric(arrays["s"], where, "s")
-        if s.shape != (points.shape[0],):
-            raise ValueError(f"{where}: array 's' must have shape ({points.shape[0]},) like "
-                             f"the points, got {s.shape}")
-    return points, s
-
-
-def _numeric(arr: np.ndarray, where: str, name: str) -> np.ndarray:
-    if arr.dtype.kind not in "biuf":
-        raise ValueError(f"{where}: array {name!r} is not numeric (dtype {arr.dtype})")
-    return np.asarray(arr, dtype=float)
-
-
-def _read_vtk(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
-    where = str(path)
-    mesh = None
-    if path.suffix.lower() in (".vtu", ".vtk"):
-        mesh = _read_meshio(path)
-    if mesh is None:
-        mesh = _read_pyvista(path)
-    points, chains, s = mesh
-    points = np.asarray(points, dtype=float)
-    if points.ndim != 2 or points.shape[0] == 0:
-        raise ValueError(f"{where}: empty (no points)")
-    if points.shape[1] != 3:
-        raise ValueError(f"{where}: points must have 3 coordinates, got shape {points.shape}")
-    if s is not None:
-        s = np.asarray(s, dtype=float)
-        if s.shape not in ((points.shape[0],), (points.shape[0], 1)):
-            raise ValueError(f"{where}: point data 's' must have one value per point, got "
-                             f"shape {s.shape}")
-        s = s.reshape(-1)
-    order = _chain_order(points.shape[0], chains, s, where)
-    return points[order], None if s is None else s[order]
-
-
-def _read_meshio(path: Path) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None] | None:
-    """Points, line chains and s through meshio; None if meshio cannot read the file."""
-    import meshio
-
-    reader = meshio.vtu.read if path.suffix.lower() == ".vtu" else meshio.vtk.read
-    try:  # the format's reader itself: meshio.read prints to stdout and exits on failure
-        mesh = reader(str(path))
-    except Exception as exc:  # any failure: let VTK's readers try
-        log.debug("meshio cannot read %s (%s); trying VTK's readers", path, exc)
-        return None
-    chains: list[np.ndarray] = []
-    for block in mesh.cells:
-        if block.type == "line":
-            chains.extend(np.asarray(block.data, dtype=np.int64))
-        elif block.type != "vertex":
-            raise ValueError(f"{path}: holds {block.type!r} cells; a centerline is a polyline "
-                             "(line cells) or bare points")
-    s = mesh.point_data.get("s")
-    return np.asarray(mesh.points, dtype=float), chains, s
-
-
-def _read_pyvista(path: Path) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None]:
-    import pyvista as pv
-
-    from rodlaw.viz import read_vtk
-
-    where = str(path)
-    mesh = read_vtk(path)  # quiet; a ValueError naming the file if VTK cannot read it
-    if mesh is None or not hasattr(mesh, "points") or mesh.n_points == 0:
-        raise ValueError(f"{where}: empty (no points)")
-    chains: list[np.ndarray] = []
-    if isinstance(mesh, pv.PolyData):
-        if mesh.n_cells - mesh.n_lines - mesh.n_verts:
-            raise ValueError(f"{where}: holds polygons; a centerline is a polyline")
-        chains = _flat_cells(np.asarray(mesh.lines), where)
-    elif isinstance(mesh, pv.UnstructuredGrid):
-        flat = _flat_cells(np.asarray(mesh.cells), where)
-        types = np.asarray(mesh.celltypes)
-        bad = sorted({int(t) for t in types} - {_VTK_LINE, _VTK_POLY_LINE, _VTK_VERTEX,
-                                                  _VTK_POLY_VERTEX})
-        if bad:
-            raise ValueError(f"{where}: holds cells of VTK type(s) {bad}; a centerline is a "
-                             "polyline (line or polyline cells) or bare points")
-        chains = [c for c, t in zip(flat, types, strict=True)
-                  if t in (_VTK_LINE, _VTK_POLY_LINE)]
-    else:
-        raise ValueError(f"{where}: a {type(mesh).__name__}, not a polyline")
-    s = mesh.point_data["s"] if "s" in mesh.point_data else None
-    return np.asarray(mesh.points, dtype=float), chains, None if s is None else np.asarray(s)
-
-
-def _flat_cells(flat: np.ndarray, where: str) -> list[np.ndarray]:
-    """Split VTK's flat ``[n, i0, ..., i_{n-1}, n, ...]`` cell array (sequential by nature)."""
-    out, i = [], 0
-    while i < flat.size:
-        n = int(flat[i])
-        if n < 1 or i + 1 + n > flat.size:
-            raise ValueError(f"{where}: corrupt cell connectivity")
-        out.append(flat[i + 1:i + 1 + n].astype(np.int64))
-        i += 1 + n
-    return out
-
-
-def _chain_order(n: int, chains: Sequence[np.ndarray], s: np.ndarray | None,
-                 where: str) -> np.ndarray:
-    """Point indices along the polyline, clamp first (see the module notes)."""
-    if not chains:
-        return np.arange(n)
-    edges = np.concatenate([np.column_stack([c[:-1], c[1:]]) for c in chains if c.size > 1]
-                           ) if any(c.size > 1 for c in chains) else np.empty((0, 2), np.int64)
-    if edges.size == 0:
-        return np.arange(n)
-    if edges.min() < 0 or edges.max() >= n:
-        raise ValueError(f"{where}: cell connectivity refers to points outside 0..{n - 1}")
-    edges = np.unique(np.sort(edges, axis=1), axis=0)
-    edges = edges[edges[:, 0] != edges[:, 1]]
-    used = np.unique(edges)
-    if used.size != n:
-        raise ValueError(f"{where}: {n - used.size} of {n} points are not on the polyline; a "
-                         "centerline file holds one polyline through every point")
-    degree = np.bincount(edges.ravel(), minlength=n)
-    ends = np.flatnonzero(degree == 1)
-    if np.any(degree > 2) or ends.size != 2 or edges.shape[0] != n - 1:
-        raise ValueError(f"{where}: the line cells do not form one unbranched polyline "
-                         f"({edges.shape[0]} segments, {ends.size} ends, largest point degree "
-                         f"{int(degree.max())}); a centerline file holds a single open chain")
-    start = int(ends[0])
-    if s is not None and s[ends[1]] < s[ends[0]]:
-        start = int(ends[1])
-    neighbours: list[list[int]] = [[] for _ in range(n)]
-    for a, b in edges.tolist():
-        neighbours[a].append(b)
-        neighbours[b].append(a)
-    order = [start]  # walking the chain is sequential by nature
-    prev = -1
-    while len(order) < n:
-        nxt = [v for v in neighbours[order[-1]] if v != prev]
-        prev = order[-1]
-        order.append(nxt[0])
-    return np.asarray(order)
-
-
-# ============================================================================ checks
-def _check_shape(points: Any, s: Any, where: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """Validate stations (and s); s is shifted to start at 0. ValueError names ``where``."""
-    try:
-        p = np.asarray(points, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: points must be numbers of shape (n, 3)") from None
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"{where}: points must have shape (n, 3), got {p.shape}")
-    n = p.shape[0]
-    if n < MIN_STATIONS:
-        raise ValueError(f"{where}: {n} station(s); at least {MIN_STATIONS} are needed (clamp "
-                         "first, one per row)")
-    bad = ~np.all(np.isfinite(p), axis=1)
-    if bad.any():
-        raise ValueError(f"{where}: NaN or infinity at station {int(np.flatnonzero(bad)[0])} "
-                         "(0 = the clamp); every coordinate must be finite")
-    _check_scale(p, where)
-    chord = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    if np.any(chord == 0):
-        j = int(np.flatnonzero(chord == 0)[0])
-        raise ValueError(f"{where}: stations {j} and {j + 1} coincide; stations must be "
-                         "distinct and in order along the rod")
-    s_arr = None
-    if s is not None:
-        try:
-            s_arr = np.asarray(s, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ValueError(f"{where}: s must be numbers, one per station") from None
-        if s_arr.shape != (n,):
-            raise ValueError(f"{where}: s must have one value per station ({n}), got "
-                             f"{s_arr.size}")
-        if not np.all(np.isfinite(s_arr)):
-            j = int(np.flatnonzero(~np.isfinite(s_arr))[0])
-            raise ValueError(f"{where}: s is NaN or infinite at station {j}")
-        if np.max(np.abs(s_arr)) > MAX_MAGNITUDE:
-            raise ValueError(f"{where}: s reaches {np.max(np.abs(s_arr)):.3g}, beyond "
-                             f"{MAX_MAGNITUDE:.0e}: rescale the shape (other length units)")
-        step = np.diff(s_arr)
-        if np.any(step <= 0):
-            j = int(np.flatnonzero(step <= 0)[0])
-            hint = (" (the file lists the tip first? the first station must be the clamp)"
-                    if np.all(step < 0) else "")
-            raise ValueError(f"{where}: stations out of order: s must increase strictly along "
-                             f"the rod, but s[{j}] = {s_arr[j]:g} >= s[{j + 1}] = "
-                             f"{s_arr[j + 1]:g}{hint}")
-        s_arr = s_arr - s_arr[0]
-        long = chord > _CHORD_SLACK * step
-        if long.any():
-            j = int(np.flatnonzero(long)[0])
-            raise ValueError(f"{where}: s does not match the points: the chord between "
-                             f"stations {j} and {j + 1} ({chord[j]:.6g}) is longer than their "
-                             f"arc-length step ({step[j]:.6g}); stations out of order, or s in "
-                             "other units than the points?")
-    d = np.diff(p, axis=0)
-    turn = np.einsum("ij,ij->i", d[:-1], d[1:])
-    if np.any(turn < 0):
-        j = int(np.flatnonzero(turn < 0)[0])
-        raise ValueError(f"{where}: stations out of order: the rod turns back by more than 90 "
-                         f"degrees at station {j + 1} (between chords {j}-{j + 1} and "
-                         f"{j + 1}-{j + 2}); list the stations in order from the clamp, "
-                         "finely enough to resolve the bending")
-    return p, s_arr
-
-
-def _check_scale(p: np.ndarray, where: str) -> None:
-    """Coordinates whose squares would overflow, or a shape too small to resolve."""
-    big = float(np.max(np.abs(p)))
-    extent = float(np.max(np.abs(p - p[0])))
-    if big > MAX_MAGNITUDE or (0 < extent < 1 / MAX_MAGNITUDE):
-        what = (f"coordinates up to {big:.3g} in magnitude" if big > MAX_MAGNITUDE else
-                f"a shape only {extent:.3g} across")
-        raise ValueError(f"{where}: {what}: outside the range the inverse computes with "
-                         f"(|coordinate| <= {MAX_MAGNITUDE:.0e}, extent >= "
-                         f"{1 / MAX_MAGNITUDE:.0e}, so that squares of lengths stay finite); "
-                         "rescale the shape (other length units) and the loads with it")
+# read_shape, check_shape and their limits live in rodlaw.viz.shapes, beside write_vtk
+# (re-exported here).
 
 
 # ============================================================================ clamp frame
@@ -834,7 +432,7 @@ def estimate_law(points: Any, force: Any, moment: Any = (0.0, 0.0, 0.0), *, s: A
     f_file, m_file = _check_loads(force, moment)
     auto = _is_auto(estimator)
     out_path = _check_out(out) if out is not None else None
-    p, s_arr = _check_shape(points, s, label)
+    p, s_arr = check_shape(points, s, label)
     names, sources = _candidate_names(None if auto else str(estimator))
     frame, pc, f, m, inv, s_note = _invert_arc(p, s_arr, f_file, m_file, method, tangent,
                                                tangent_tol, label)
@@ -1115,36 +713,16 @@ def _write_folder(out: Path, writers: dict[str, Callable[[Path], None]]) -> None
     """Write every file into a new folder beside ``out``, then swap it in (whole or nothing)."""
     parent = out.parent if str(out.parent) else Path(".")
     try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f"out {str(out)!r}: cannot create {str(parent)!r} "
-                         f"({exc.strerror or exc})") from None
-    token = secrets.token_hex(4)
-    tmp = parent / f".{out.name}.tmp-{token}"
-    old = parent / f".{out.name}.old-{token}"
-    try:
-        tmp.mkdir()
+        folder = AtomicFolder(out)
     except OSError as exc:
         raise ValueError(f"out {str(out)!r}: cannot write into {str(parent)!r} "
                          f"({exc.strerror or exc})") from None
-    moved = False
     try:
-        for name, write in writers.items():
-            write(tmp / name)
-        if out.exists():
-            out.rename(old)
-            moved = True
-        tmp.rename(out)
-    except BaseException as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if moved and not out.exists():
-            old.rename(out)
-        if isinstance(exc, OSError):
-            raise ValueError(f"out {str(out)!r}: cannot write the results "
-                             f"({exc.strerror or exc})") from exc
-        raise
-    if moved:
-        with contextlib.suppress(OSError):
-            shutil.rmtree(old)
+        with folder as tmp:
+            for name, write in writers.items():
+                write(tmp / name)
+    except OSError as exc:
+        raise ValueError(f"out {str(out)!r}: cannot write the results "
+                         f"({exc.strerror or exc})") from exc
     log.info("wrote %s (%s)", out, ", ".join(writers))
 

@@ -60,6 +60,8 @@ from typing import Any
 
 import numpy as np
 
+from rodlaw.viz import centerline_error
+
 from .scene import LoadSpec, Scene, SceneError, load_scene
 
 __all__ = ["MAX_CENTERLINE_STRETCH", "ROD_ATOL", "ROD_RTOL", "Calibration",
@@ -373,10 +375,6 @@ def _output_error(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
 
 
 # ----------------------------------------------------------------------------- 5: validate
-def _centerline_errors(c: np.ndarray, r: np.ndarray, length: float) -> np.ndarray:
-    return np.linalg.norm(c - r, axis=1) / length
-
-
 def _predict(rod: Any, load: LoadSpec, s: np.ndarray) -> Any:
     from rodlaw.rod import solve_forward
 
@@ -409,8 +407,8 @@ def _best_uniform(load: LoadSpec, s: np.ndarray, c: np.ndarray, length: float, e
 
     def rms(ei: float) -> float:
         sol, _ = _stable_prediction(_uniform_rod(length, ei, gj_ratio * ei), load, s)
-        return float("inf") if sol is None else _rms(_centerline_errors(c, sol.positions,
-                                                                         length))
+        return float("inf") if sol is None else _rms(
+            centerline_error((s, c), sol, length=length)[1])
 
     res = minimize_scalar(rms, bounds=(0.5 * ei_ref, 2.0 * ei_ref), method="bounded",
                           options={"xatol": UNIFORM_XTOL * ei_ref})
@@ -418,7 +416,7 @@ def _best_uniform(load: LoadSpec, s: np.ndarray, c: np.ndarray, length: float, e
     sol, why = _stable_prediction(_uniform_rod(length, ei, gj_ratio * ei), load, s)
     if sol is None:
         raise RuntimeError(f"the best uniform law (EI = {ei:.6g}): {why}")
-    e = _centerline_errors(c, sol.positions, length)
+    e = centerline_error((s, c), sol, length=length)[1]
     return {"EI": ei, "centerline_rms_error": _rms(e), "centerline_max_error": float(e.max()),
             "evaluations": int(res.nfev)}, sol
 
@@ -968,7 +966,7 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
             log.error("%s, validation load %d: the rod prediction failed: %s", name, i + 1,
                       err)
         else:
-            e = _centerline_errors(c, sol.positions, cal.length)
+            e = centerline_error((s, c), sol, length=cal.length)[1]
             row.update({"converged": True, "failed": None, "centerline_rms_error": _rms(e),
                         "centerline_max_error": float(e.max()), "tip_error": float(e[-1]),
                         "model": sol.model, "method": sol.method, "stable": sol.stable})
@@ -995,7 +993,7 @@ def _baselines(i: int, ld: LoadSpec, s: np.ndarray, c: np.ndarray, cal: Calibrat
                                                       **_none_errors(str(exc))},
                       "homogenized": {"EI": ei_h, **_none_errors(str(exc))}})
         return None
-    eh = _centerline_errors(c, hsol.positions, cal.length)
+    eh = centerline_error((s, c), hsol, length=cal.length)[1]
     entry.update({"model": usol.model, "best_uniform": base,
                   "homogenized": {"EI": ei_h, "centerline_rms_error": _rms(eh),
                                   "centerline_max_error": float(eh.max())}})
@@ -1028,7 +1026,7 @@ def _validate_output_error(fits: Fits, scene: Scene,
                         "centerline_rms_error": None, "centerline_max_error": None})
             log.error("output-error law, validation: the rod prediction failed: %s", err)
         else:
-            e = _centerline_errors(c, sol.positions, length)
+            e = centerline_error((s, c), sol, length=length)[1]
             best = base["best_uniform"]["centerline_rms_error"]
             row.update({"converged": True, "failed": None, "centerline_rms_error": _rms(e),
                         "centerline_max_error": float(e.max()),
@@ -1162,33 +1160,20 @@ def compute_study(scene: Scene, *, timer: Timer | None = None, progress: Progres
     return Study(scene, cal, fits, val, truth, to_metrics(cal, fits, val, truth))
 
 
-def _compute(scene: Scene, timer: Timer, say: Progress,
-             on_fit: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
-    """The former step function's dict (kept for tests written against it; use
-    :func:`compute_study`)."""
-    study = compute_study(scene, timer=timer, progress=say)
-    cal, fits, val = study.calibration, study.fits, study.validation
-    return {"scene": scene, "metrics": study.metrics, "lattice": cal.lattice,
-            "calibration": list(cal.equilibria), "validation": list(val.equilibria),
-            "inverses": list(cal.inverses), "measured": list(cal.measured),
-            "estimators": fits.estimators, "predictions": val.predictions,
-            "uniform": val.uniform, "fit_axes": list(cal.fit_axes), "primary": cal.primary,
-            "timer": timer, "study": study}
-
-
-_Timer = Timer  # the former private name (tests written against it)
-
-
-def _select(est_metrics: dict[str, Any], exclusions: dict[str, list[str]],
-            order: list[str]) -> dict[str, Any]:
-    """:func:`rodlaw.estimators.select` over metrics entries (kept for tests written against
-    it)."""
-    from rodlaw.estimators import DEFAULT_RULE, select
-
-    return select(est_metrics, rule=DEFAULT_RULE, exclusions=exclusions, order=order)
-
-
 # ----------------------------------------------------------------------------- the study
+@contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """One BLAS thread while the study computes (:mod:`threadpoolctl`, a dependency of
+    scikit-learn): its matrices are tiny, and a threaded BLAS only competes with the chart
+    helper process for the cores, its idle threads spinning (the fits took several times longer
+    on 2 cores under load). The results are the same."""
+    import scipy.linalg  # noqa: F401  (loads scipy's BLAS, so that it is limited too)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 def _check_out(final: Path) -> None:
     """The output folder, before any work: ValueError naming ``out`` and what to change.
 
@@ -1196,7 +1181,7 @@ def _check_out(final: Path) -> None:
     or be an existing folder that does not hold a previous study (it would be replaced); the
     folder it is built in (its nearest existing parent) must be writable.
     """
-    from ._output import check_output
+    from rodlaw.core import check_output
 
     here = Path.cwd()
     if final == here or final in here.parents:
@@ -1261,7 +1246,7 @@ def run_study(scene: Scene | str | os.PathLike[str], out: str | os.PathLike[str]
     with StudyOutput(render=render) as output:  # the chart helper starts with the study
         scene = scene if isinstance(scene, Scene) else load_scene(scene)
         output.stage(_final_folder(scene, out))  # checked before any work
-        with warnings.catch_warnings(record=True) as caught:
+        with warnings.catch_warnings(record=True) as caught, _one_blas_thread():
             warnings.simplefilter("always")
             cal = calibrate(scene, timer=timer, progress=say)
             fits = fit(cal, scene, timer=timer, progress=say)

@@ -22,9 +22,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from rodlaw.core import json_ready, json_text
 
-from ._output import json_ready, json_text
 from .chart_helper import (
     ChartWorker,
     TabulatedFit,
@@ -39,7 +38,7 @@ from .staging import Staging
 
 __all__ = ["STIFFNESS_TARGET", "VALIDATION_TARGET", "ChartWorker", "Staging", "StudyOutput",
            "TabulatedFit", "centerline_jobs", "draw", "law_job", "render_report", "serve",
-           "tabulate", "write_outputs", "write_shape_csv"]
+           "tabulate", "write_outputs"]
 
 log = logging.getLogger("rodlaw.study")
 
@@ -145,17 +144,9 @@ def write_outputs(study: Any, staging: Staging, *, render: bool, timer: Any,
     return files, metrics
 
 
-def write_shape_csv(path: Path, s: Any, points: Any) -> None:
-    """A measured centerline as CSV with columns ``s, x, y, z`` (the format ``rodlaw
-    estimate`` reads), every value to 17 significant digits (it reads back exactly)."""
-    table = np.column_stack([np.asarray(s, dtype=float), np.asarray(points, dtype=float)])
-    lines = ["s,x,y,z"] + [",".join(f"{v:.17g}" for v in row) for row in table]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-
-
 def _write_all(study: Any, tmp: Path, *, render: bool, timer: Any, t_start: float,
                charts: ChartWorker, law_chart_submitted: bool) -> dict[str, Any]:
-    from rodlaw.viz import write_vtk
+    from rodlaw.viz import write_shape_csv, write_vtk
 
     metrics = study.metrics
     cal, val = study.calibration, study.validation

@@ -176,23 +176,14 @@ def _boolean(value: Any, where: str) -> bool:
     return value
 
 
-def _vector3(value: Any, where: str) -> tuple[float, float, float]:
-    if isinstance(value, str | bytes) or not isinstance(value, Sequence) or len(value) != 3:
-        raise SceneError(f"{where} must be a list of three finite numbers [x, y, z], "
-                         f"got {value!r}")
-    x, y, z = (_number(v, f"{where} (each of three finite numbers [x, y, z])") for v in value)
-    return (x, y, z)
-
-
 def _load_vector(value: Any, where: str) -> tuple[float, float, float]:
     """A tip force or moment: three finite numbers whose norm is at most MAX_MAGNITUDE."""
-    v = _vector3(value, where)
-    size = math.hypot(*v)  # scaled: finite for components up to ~1e308
-    if not size <= MAX_MAGNITUDE:
-        raise SceneError(f"{where} must have magnitude at most {MAX_MAGNITUDE:g} (larger loads "
-                         f"overflow the lattice solve's norms and products), got |{where}| = "
-                         f"{size:.3g}; use a smaller load")
-    return v
+    from rodlaw.core.checks import vector3  # here: reading a scene imports no numpy
+
+    v = vector3(value, where, max_norm=MAX_MAGNITUDE, error=SceneError,
+                why="larger loads overflow the lattice solve's norms and products; use a "
+                    "smaller load")
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def _magnitude(value: float, where: str, what: str = "") -> float:

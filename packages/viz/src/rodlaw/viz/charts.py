@@ -21,10 +21,8 @@ file in the same folder, which is then renamed onto ``path``. The pixel size of 
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import os
-import tempfile
 import textwrap
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -36,7 +34,14 @@ from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.ticker import Formatter
+from matplotlib.ticker import Formatter, ScalarFormatter
+
+from rodlaw.core import atomic_file
+
+from .shapes import centerline_error
+from .shapes import curve_at as _positions_at
+from .shapes import curve_of as _curve
+from .shapes import stations_of as _stations
 
 __all__ = ["centerline_chart", "centerline_error", "law_chart", "pareto_front", "save_figure",
            "speed_accuracy_chart"]
@@ -100,22 +105,10 @@ def _save(fig: Figure, path: str | os.PathLike[str], dpi: float) -> Path:
     """Write ``fig`` to ``path`` atomically (temporary file in the same folder, then rename)."""
     p = _check_path(path)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix, dir=p.parent or ".")
-    except OSError as exc:
-        raise ValueError(f"path {str(p)!r} is not writable: {exc}") from exc
-    try:
-        with os.fdopen(fd, "wb") as fh:
+        with atomic_file(p) as tmp, open(tmp, "wb") as fh:
             fig.savefig(fh, format=p.suffix[1:].lower(), dpi=dpi)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, p)
     except OSError as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
         raise ValueError(f"path {str(p)!r} could not be written: {exc}") from exc
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
     log.info("wrote %s", p)
     return p
 
@@ -135,6 +128,30 @@ def _style(ax: Any) -> None:
 
 def _colour(i: int) -> str:
     return PALETTE[i % len(PALETTE)]
+
+
+class _SciFormatter(ScalarFormatter):
+    """``ticklabel_format(style="sci", scilimits=limits, useMathText=True)``, tick labels as text.
+
+    The offset (``x10^-3``) stays mathtext. A tick label would be ``$\\mathdefault{0.05}$``,
+    which mathtext draws in the text font, as the plain label looks; parsing one per label
+    took a sixth of the law chart's drawing time.
+    """
+
+    _HEAD, _TAIL = "$\\mathdefault{", "}$"
+
+    def __init__(self, limits: tuple[int, int]) -> None:
+        super().__init__(useMathText=True)
+        self.set_scientific(True)
+        self.set_powerlimits(limits)
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        label = super().__call__(x, pos)
+        inner = label[len(self._HEAD):-len(self._TAIL)]
+        if label.startswith(self._HEAD) and label.endswith(self._TAIL) and not any(
+                c in inner for c in "$\\{}^_"):
+            return inner
+        return label  # anything else stays as matplotlib made it
 
 
 # --------------------------------------------------------------------------- Pareto front
@@ -510,7 +527,8 @@ def law_chart(samples: Any, estimators: Any = None, *, true_law: Any = None, ban
     for a in (ax, axd):
         if a is not None:
             _style(a)
-            a.ticklabel_format(axis="both", style="sci", scilimits=(-3, 4), useMathText=True)
+            for axis in (a.xaxis, a.yaxis):
+                axis.set_major_formatter(_SciFormatter((-3, 4)))
     if axd is not None:
         axd.axhline(0.0, color="0.5", lw=0.8, zorder=1)
         axd.set_ylabel(ref_label)
@@ -521,59 +539,6 @@ def law_chart(samples: Any, estimators: Any = None, *, true_law: Any = None, ban
 
 
 # --------------------------------------------------------------------------- centerline chart
-def _stations(lattice_stations: Any) -> tuple[np.ndarray | None, np.ndarray]:
-    """(s or None, points (n, 3)) from an Equilibrium, an (s, points) pair or points."""
-    if callable(getattr(lattice_stations, "centerline", None)):
-        s, pts = lattice_stations.centerline()
-    elif (isinstance(lattice_stations, Sequence) and len(lattice_stations) == 2
-          and np.ndim(lattice_stations[0]) == 1 and np.ndim(lattice_stations[1]) == 2):
-        s, pts = lattice_stations
-    else:
-        s, pts = None, lattice_stations
-    try:
-        p = np.asarray(pts, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError("lattice_stations must be an Equilibrium, an (s, points) pair or "
-                         f"points of shape (n, 3): {exc}") from exc
-    if p.ndim != 2 or p.shape[1] not in (2, 3):
-        raise ValueError(f"lattice_stations: points must have shape (n, 3) (or (n, 2)), got "
-                         f"{p.shape}")
-    if p.shape[0] < 2:
-        raise ValueError(f"lattice_stations: need at least 2 stations, got {p.shape[0]}")
-    if p.shape[1] == 2:
-        p = np.column_stack([p, np.zeros(len(p))])
-    if not np.all(np.isfinite(p)):
-        raise ValueError("lattice_stations: points must be finite")
-    if s is None:
-        return None, p
-    sv = np.asarray(s, dtype=float)
-    if sv.shape != (p.shape[0],):
-        raise ValueError(f"lattice_stations: s has shape {sv.shape}, the points {p.shape}")
-    if not (np.all(np.isfinite(sv)) and np.all(np.diff(sv) > 0) and sv[-1] > 0):
-        raise ValueError("lattice_stations: s must be finite, strictly increasing and end > 0")
-    return sv, p
-
-
-def _curve(obj: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
-    """(s (m,), positions (m, 3)) of a rod solution or an (s, positions) pair."""
-    if hasattr(obj, "s") and hasattr(obj, "positions"):
-        s, pos = obj.s, obj.positions
-    elif isinstance(obj, Sequence) and len(obj) == 2:
-        s, pos = obj
-    else:
-        raise ValueError(f"{where} must be a RodSolution (s, positions) or an (s, positions) "
-                         f"pair, got {type(obj).__name__}")
-    sv, p = np.asarray(s, dtype=float), np.asarray(pos, dtype=float)
-    if sv.ndim != 1 or p.ndim != 2 or p.shape != (sv.size, 3):
-        raise ValueError(f"{where}: s must have shape (m,) and positions (m, 3), got "
-                         f"{sv.shape} and {p.shape}")
-    if sv.size < 2 or not np.all(np.diff(sv) > 0):
-        raise ValueError(f"{where}: s must hold at least 2 strictly increasing stations")
-    if not (np.all(np.isfinite(sv)) and np.all(np.isfinite(p))):
-        raise ValueError(f"{where}: s and positions must be finite")
-    return sv, p
-
-
 def _rods(rod_solutions: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
     if rod_solutions is None:
         raise ValueError("rod_solutions is empty (None)")
@@ -591,49 +556,6 @@ def _rods(rod_solutions: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
     if not items:
         raise ValueError("rod_solutions is empty (no rod solution)")
     return [(label, *_curve(v, where)) for label, v, where in items]
-
-
-def _positions_at(s_rod: np.ndarray, pos: np.ndarray, s: np.ndarray, where: str) -> np.ndarray:
-    """The rod's centerline at arc lengths s: a cubic spline through its stations (exact there)."""
-    from scipy.interpolate import CubicSpline
-
-    tol = 1e-9 * max(float(s_rod[-1] - s_rod[0]), 1.0)
-    if s[0] < s_rod[0] - tol or s[-1] > s_rod[-1] + tol:
-        raise ValueError(f"{where} covers s in [{s_rod[0]:.6g}, {s_rod[-1]:.6g}], the lattice "
-                         f"stations [{s[0]:.6g}, {s[-1]:.6g}]: solve the rod over the whole "
-                         "length")
-    sc = np.clip(s, s_rod[0], s_rod[-1])
-    if s_rod.size == 2:
-        return pos[0] + (sc - s_rod[0])[:, None] / (s_rod[1] - s_rod[0]) * (pos[1] - pos[0])
-    return CubicSpline(s_rod, pos, axis=0)(sc)
-
-
-def centerline_error(lattice_stations: Any, rod_solution: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Centerline error along s, ``e_i = |c_i - r(s_i)| / L`` (DESIGN.md).
-
-    Station i of the lattice centerline, ``c_i`` at material coordinate ``s_i``, is compared
-    with the rod's centerline at the same s (a cubic spline through the rod's stations, exact
-    at them); L is the lattice's length ``s[-1]``. RMS and max are taken over all stations.
-
-    Parameters
-    ----------
-    lattice_stations : Equilibrium, (s, points) pair, or points of shape (n, 3)
-        Without s, the stations are taken as equally spaced over the rod's length.
-    rod_solution : RodSolution or (s, positions) pair
-
-    Returns
-    -------
-    s : ndarray of shape (n,)
-        Arc length of the stations (length units).
-    error : ndarray of shape (n,)
-        Distance over L (dimensionless).
-    """
-    s, pts = _stations(lattice_stations)
-    s_rod, pos = _curve(rod_solution, "rod_solution")
-    if s is None:
-        s = np.linspace(s_rod[0], s_rod[-1], pts.shape[0])
-    r = _positions_at(s_rod, pos, s, "rod_solution")
-    return s, np.linalg.norm(pts - r, axis=1) / float(s[-1])
 
 
 _PLANES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
@@ -739,8 +661,8 @@ def centerline_chart(lattice_stations: Any, rod_solutions: Any, *, band: Any = N
         s_rod0 = rods[0][1]
         s = np.linspace(s_rod0[0], s_rod0[-1], pts.shape[0])
     length = float(s[-1])
-    errors = [np.linalg.norm(pts - _positions_at(sr, p, s, f"rod_solutions[{lab!r}]"), axis=1)
-              / length for lab, sr, p in rods]
+    errors = [centerline_error((s, pts), (sr, p), length=length,
+                               name=f"rod_solutions[{lab!r}]")[1] for lab, sr, p in rods]
     clouds = [pts] + [p for _, _, p in rods]
     axes = _plane(plane, clouds)
     normal = 3 - axes[0] - axes[1]
@@ -857,7 +779,7 @@ def _draw_errors(axe: Any, s: np.ndarray, rods: list[tuple[str, np.ndarray, np.n
     top = max([float(e.max()) for e in errors] + ([float(spread.max())] if spread is not None
                                                    else []))
     axe.set_ylim(0.0, 1.12 * top if top > 0 else 1e-12)
-    axe.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3), useMathText=True)
+    axe.yaxis.set_major_formatter(_SciFormatter((-2, 3)))
     axe.legend(loc="best", fontsize=8, framealpha=0.9)
 
 

@@ -23,8 +23,8 @@ Rod polyline (:func:`rod_polyline`)
     point data ``s`` (n,), ``curvature`` (n, 3) and ``moment`` (n, 3) (body components on a1,
     a2, a3), frame vectors ``a1``, ``a2``, ``a3`` (n, 3 each, global components).
 
-Files are written whole or not at all: to a temporary file in the target folder, then moved
-into place with :func:`os.replace`.
+Files are written whole or not at all, through rodlaw's one atomic writer
+(:func:`rodlaw.core.atomic_file`, :class:`rodlaw.core.AtomicFolder`).
 """
 
 from __future__ import annotations
@@ -32,8 +32,6 @@ from __future__ import annotations
 import logging
 import os
 import re
-import secrets
-import shutil
 import time
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterable, Iterator
@@ -43,6 +41,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 
+from rodlaw.core import AtomicFolder, atomic_file
 from rodlaw.lattice import FAMILIES, Equilibrium, Lattice
 from rodlaw.rod import RodSolution
 
@@ -455,26 +454,13 @@ def _reraise(exc: OSError, path: Path) -> None:
 
 @contextmanager
 def _atomic_file(path: Path) -> Iterator[Path]:
-    """Yield a fresh temporary file beside ``path``; move it onto ``path`` on success.
-
-    The temporary name keeps ``path``'s suffix (writers that pick the format by suffix) and
-    starts with a dot. It is created with mode 0o666 (less the umask), as a plain open would.
-    """
+    """:func:`rodlaw.core.atomic_file` with this module's checks and one-line messages."""
     _check_target(path)
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp{path.suffix.lower()}")
     try:
-        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        with atomic_file(path) as tmp:
+            yield tmp
     except OSError as exc:
         _reraise(exc, path)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        _reraise(exc, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _check_step_folder(data_dir: Path) -> None:
@@ -493,29 +479,15 @@ def _check_step_folder(data_dir: Path) -> None:
 
 @contextmanager
 def _atomic_dir(data_dir: Path) -> Iterator[Path]:
-    """Yield a fresh temporary folder beside ``data_dir``; swap it in on success.
+    """:class:`rodlaw.core.AtomicFolder` for ``data_dir``, with this module's checks.
 
-    An existing ``data_dir`` is moved aside first and deleted only after the swap; if the body
-    fails the temporary folder is removed and ``data_dir`` is left as it was.
+    An existing ``data_dir`` is replaced only after the body succeeded; if it fails the
+    temporary folder is removed and ``data_dir`` is left as it was.
     """
     _check_target(data_dir, folder=True)
-    tmp = data_dir.with_name(f".{data_dir.name}.{secrets.token_hex(4)}.tmp")
     try:
-        tmp.mkdir()
+        folder = AtomicFolder(data_dir, parents=False)
     except OSError as exc:
         _reraise(exc, data_dir)
-    old = data_dir.with_name(f".{data_dir.name}.{secrets.token_hex(4)}.old")
-    moved = False
-    try:
+    with folder as tmp:
         yield tmp
-        if data_dir.exists():
-            data_dir.rename(old)
-            moved = True
-        tmp.rename(data_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if moved and not data_dir.exists():
-            old.rename(data_dir)
-        raise
-    if moved:
-        shutil.rmtree(old, ignore_errors=True)

@@ -22,23 +22,23 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 import sys
-import tempfile
 import time
-import warnings
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rodlaw.core import atomic_file
+
+from .shapes import VTK_SUFFIXES, read_vtk
+
 if TYPE_CHECKING:  # pragma: no cover
     from rodlaw.lattice import Equilibrium
 
-__all__ = ["FIELDS", "MODES", "VIEWS", "read_vtk", "render_gif", "render_png"]
+__all__ = ["FIELDS", "MODES", "VIEWS", "offscreen_pyvista", "read_vtk", "render_gif", "render_png"]
 
 log = logging.getLogger(__name__)
 
@@ -94,8 +94,8 @@ class _Scene:
         return sorted(set(self.cell_fields) | set(self.point_fields))
 
 
-def _pyvista() -> Any:
-    """Import pyvista for off-screen rendering.
+def offscreen_pyvista() -> Any:
+    """Import pyvista for off-screen rendering, and return the module.
 
     On Linux without a display, VTK is pointed at its EGL window (Mesa's EGL: no X server,
     and no failed try on X first) unless the user chose a window class already.
@@ -107,6 +107,9 @@ def _pyvista() -> Any:
 
     pv.OFF_SCREEN = True
     return pv
+
+
+_pyvista = offscreen_pyvista  # the name of earlier releases
 
 
 def _scene_from_equilibrium(eq: Equilibrium, positions: np.ndarray | None = None) -> _Scene:
@@ -183,7 +186,7 @@ def _line_pairs(ds: Any, pv: Any) -> tuple[np.ndarray, bool]:
 
 
 def _scene_from_dataset(ds: Any, source: str) -> _Scene:
-    pv = _pyvista()
+    pv = offscreen_pyvista()
     if ds.n_points == 0:
         raise ValueError(f"result is empty: {source} has no points")
     pairs, per_cell = _line_pairs(ds, pv)
@@ -233,7 +236,7 @@ def _scene(result: Any) -> _Scene:
             return replace(_scene_from_equilibrium(data), source=f"the Equilibrium in {where}")
         return _scene_from_dataset(data, where)
     if type(result).__module__.split(".")[0] == "meshio":
-        return _scene_from_dataset(_pyvista().from_meshio(result), "meshio mesh")
+        return _scene_from_dataset(offscreen_pyvista().from_meshio(result), "meshio mesh")
     if type(result).__module__.split(".")[0] == "pyvista":
         return _scene_from_dataset(result, type(result).__name__)
     raise TypeError("result must be a lattice Equilibrium, a .npz/.vtu path, a meshio Mesh or a "
@@ -251,86 +254,9 @@ def _read(path: Path) -> Any:
             return Equilibrium.load(path)
         except OSError as exc:
             raise ValueError(f"cannot read {str(path)!r} ({exc.strerror or exc})") from None
-    if suffix in (".vtu", ".vtk", ".vtp"):
+    if suffix in VTK_SUFFIXES:
         return read_vtk(path)
     raise ValueError(f"result file must be .npz (a saved Equilibrium) or .vtu, got {str(path)!r}")
-
-
-@contextmanager
-def _quiet_vtk() -> Iterator[list[str]]:
-    """Silence VTK while reading (its logger, output window and pyvista's warnings).
-
-    Yields the list that receives the VTK error messages seen meanwhile (one line each,
-    filled when the block ends).
-    """
-    pv = _pyvista()
-    errors: list[str] = []
-    try:
-        from vtkmodules.vtkCommonCore import vtkLogger as logger
-    except ImportError:  # pragma: no cover - VTK without its logger
-        logger = None
-    cutoff = logger.GetCurrentVerbosityCutoff() if logger is not None else None
-    if logger is not None:
-        logger.SetStderrVerbosity(logger.VERBOSITY_OFF)
-    previous = logging.root.manager.disable
-    logging.disable(logging.CRITICAL)  # pyvista forwards VTK errors to the root logger
-    catcher = pv.VtkErrorCatcher(send_to_logging=False)
-    try:
-        with warnings.catch_warnings(), catcher:
-            warnings.simplefilter("ignore")
-            yield errors
-    finally:
-        logging.disable(previous)
-        if logger is not None and cutoff is not None:
-            logger.SetStderrVerbosity(cutoff)
-        for event in getattr(catcher, "error_events", []):
-            lines = str(event).strip().splitlines()
-            if lines:
-                errors.append(re.sub(r"^\w+ \(0x[0-9a-fA-F]+\): ", "", lines[-1]))
-
-
-def read_vtk(path: str | os.PathLike[str]) -> Any:
-    """Read a VTK file (``.vtu``, ``.vtk``, ``.vtp``) with pyvista, keeping VTK quiet.
-
-    VTK's own messages about a bad file (its logger, its output window, pyvista's warnings)
-    are silenced while reading; a file VTK cannot read becomes one clear error instead.
-
-    Parameters
-    ----------
-    path : path-like
-        The file.
-
-    Returns
-    -------
-    pyvista.DataSet
-        What VTK read (possibly with no points, for a valid but empty file).
-
-    Raises
-    ------
-    FileNotFoundError
-        No such file.
-    ValueError
-        Not a VTK file, or a corrupt or truncated one: the message starts with the path and
-        quotes VTK's first error.
-    """
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"{str(p)!r} does not exist")
-    with _quiet_vtk() as errors:
-        try:
-            data = _pyvista().read(p)
-        except Exception as exc:  # VTK readers raise assorted types on corrupt files
-            data, raised = None, " ".join(str(exc).split())
-        else:
-            raised = ""
-    if data is None or errors or raised:
-        why = raised or (errors[0] if errors else "no data")
-        if data is not None and getattr(data, "n_points", 0) > 0 and not raised:
-            log.warning("VTK reported errors while reading %s (%s); using what it read", p, why)
-            return data
-        raise ValueError(f"{p}: not a readable VTK file: corrupt, truncated or another format "
-                         f"(VTK: {why}); write it again, e.g. with rodlaw.viz.write_vtk")
-    return data
 
 
 # ---------------------------------------------------------------------- what to draw
@@ -625,7 +551,7 @@ def _draw(scene: _Scene, *, view: str, window_size: tuple[int, int], color_by: s
           title: str | None, clim: tuple[float, float] | None = None,
           extra_bounds: np.ndarray | None = None) -> _Drawing:
     """Set up a plotter with the scene; the caller takes the screenshot(s) and closes it."""
-    pv = _pyvista()
+    pv = offscreen_pyvista()
     sel, mode, note = _select(scene, max_springs)
     pairs = scene.springs[sel]
     used = np.unique(pairs)
@@ -693,14 +619,8 @@ def _snapshot(plotter: Any, window_size: tuple[int, int]) -> np.ndarray:
 
 
 def _write_atomic(out: Path, save: Callable[[Path], None]) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=out.suffix, dir=out.parent)
-    os.close(fd)
-    try:
-        save(Path(tmp))
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_file(out) as tmp:
+        save(tmp)
 
 
 # ---------------------------------------------------------------------- public API
@@ -884,7 +804,7 @@ def render_gif(
                     rods=[], arrows=arrows, max_springs=max_springs, scalar_bar=scalar_bar,
                     title=_frame_title(title, factors[-1], len(factors) - 1), clim=clim,
                     extra_bounds=extra)
-    pv = _pyvista()
+    pv = offscreen_pyvista()
     images: list[np.ndarray] = []
     try:
         for k, sc in enumerate(scenes):
