@@ -13,13 +13,21 @@ The layout follows the two directions:
     curvature methods of one static table (``rodlaw.rod.inverse.curvature.METHODS``);
     :func:`clamp_frame` first moves a shape given in any frame into the clamp frame.
 shared (this level)
-    the laws (``laws``), their fast scalar inverses (``fastlaw``) and the input checks and
-    warning class (``_checks``).
+    the laws (``laws``; laws that vary along s in ``fields``), their fast scalar inverses
+    (``fastlaw``) and the input checks and warning class (``_checks``).
 
 Every public name is importable from ``rodlaw.rod`` itself.
 """
 
 from ._checks import RodWarning, vector3
+from .fields import (
+    FieldPiece,
+    PiecewiseField,
+    PiecewiseLaw,
+    SeparableLaw,
+    SplineField,
+    is_field_law,
+)
 from .forward import (
     CollocationError,
     PlanarSolution,
@@ -50,17 +58,22 @@ from .laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
 __all__ = [
     "ClampFrame",
     "CollocationError",
+    "FieldPiece",
     "InverseResult",
     "Law",
     "LawSamples",
     "LinearLaw",
     "NotInvertibleError",
+    "PiecewiseField",
+    "PiecewiseLaw",
     "PlanarSolution",
     "Rod",
     "RodSolution",
     "RodWarning",
+    "SeparableLaw",
     "ShootingError",
     "SpatialSolution",
+    "SplineField",
     "TabulatedLaw",
     "TangentEstimate",
     "check_law",
@@ -69,6 +82,7 @@ __all__ = [
     "elastica_tip",
     "estimate_clamp_tangent",
     "invert_shape",
+    "is_field_law",
     "planar_model",
     "rotation_to_x",
     "solve_collocation",

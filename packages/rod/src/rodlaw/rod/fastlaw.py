@@ -14,6 +14,9 @@ solve into a pure-float function on the moment range the loads can reach
   ``1 / law.stiffness``; ``law.curvature`` is called only for the range ends),
   doubling the grid until a forward check at the cell midpoints,
   ``f(Q(kappa_mid)) = kappa_mid``, meets the tolerance.
+
+A law that varies along s (:mod:`rodlaw.rod.fields`) gets one inverse per interval
+(:func:`field_inverse`): a table per distinct section law, divided by the interval's factor.
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ from scipy.interpolate import PchipInterpolator
 
 from .laws import Law, LinearLaw, TabulatedLaw
 
-__all__ = ["ScalarInverse", "probing", "scalar_inverse"]
+__all__ = ["FieldInverse", "PieceInverse", "ScalarInverse", "field_inverse", "probing",
+           "scalar_inverse"]
 
 
 @contextmanager
@@ -173,3 +177,128 @@ def scalar_inverse(law: Law, qmax: float, tol: float, max_nodes: int = 1 << 15
         if isinstance(law, TabulatedLaw) and law.monotone:
             return _tabulated(law)
         return _hermite(law, max(float(qmax), 1e-300), tol, max_nodes)
+
+
+@dataclass(frozen=True)
+class PieceInverse:
+    """The fast inverse of a rod's law on one interval of ``t = L - s`` (from the tip).
+
+    Attributes
+    ----------
+    lo, hi : float
+        The interval ``[lo, hi]`` of ``t`` (length units), ``lo < hi``.
+    kappa_d, kappa : callable
+        As :class:`ScalarInverse`, for the section law on this interval.
+    track : list of float or None
+        None when the law is constant on the interval. Otherwise the inverse depends on s:
+        the caller sets ``track[0] = t`` before each call (the integrator's current ``t``).
+    """
+
+    lo: float
+    hi: float
+    kappa_d: Callable[[float], tuple[float, float]]
+    kappa: Callable[[float], float]
+    track: list[float] | None = None
+
+
+@dataclass(frozen=True)
+class FieldInverse:
+    """Fast inverses of a rod's law, one per interval (one for a homogeneous law).
+
+    Attributes
+    ----------
+    pieces : list of PieceInverse
+        In increasing ``t = L - s`` (from the tip to the clamp), covering [0, L].
+    error : float
+        Largest table error over the pieces (1/length).
+    smooth : bool
+        Every table is smooth (see :class:`ScalarInverse`).
+    nodes : int
+        Table nodes, summed over the distinct tables.
+    """
+
+    pieces: list[PieceInverse]
+    error: float
+    smooth: bool
+    nodes: int
+
+
+def field_inverse(law: Law, length: float, qmax: float, tol: float,
+                  max_nodes: int = 1 << 15) -> FieldInverse:
+    """Pure-float inverses of a rod's law (homogeneous or a field law) on ``|q| <= qmax``.
+
+    A homogeneous law gives one piece, ``scalar_inverse(law, qmax, tol)``. A field law
+    (:mod:`rodlaw.rod.fields`) gives one piece per interval of its ``pieces()``: each distinct
+    homogeneous law's table is built once (on ``qmax`` over the smallest factor it carries);
+    a factor ``c`` turns it into ``kappa(q) = base^-1(q / c)``, ``dkappa/dq = base'(q / c) /
+    c``, with ``c`` a constant or evaluated at the integrator's ``t`` (``track``).
+
+    Parameters
+    ----------
+    law : Law or field law
+    length : float
+        Rod length L (the pieces are given in ``t = L - s``).
+    qmax : float
+        Half-width of the moment range (force x length).
+    tol : float
+        Target accuracy of a Hermite table in curvature (1/length).
+    max_nodes : int
+        Largest table.
+    """
+    L = float(length)
+    if getattr(law, "homogeneous", True) is not False:
+        fast = scalar_inverse(law, qmax, tol, max_nodes)
+        return FieldInverse([PieceInverse(0.0, L, fast.kappa_d, fast.kappa)], fast.error,
+                            fast.smooth, fast.nodes)
+    pieces = law.pieces()  # type: ignore[attr-defined]
+    reach: dict[int, float] = {}
+    for p in pieces:
+        reach[id(p.law)] = max(reach.get(id(p.law), 0.0), qmax / float(p.factor_range[0]))
+    tables: dict[int, ScalarInverse] = {}
+    for p in pieces:
+        if id(p.law) not in tables:
+            tables[id(p.law)] = scalar_inverse(p.law, reach[id(p.law)], tol, max_nodes)
+    out = []
+    for p in reversed(pieces):
+        base = tables[id(p.law)]
+        lo, hi = L - float(p.end), L - float(p.start)
+        if p is pieces[-1]:
+            lo = 0.0
+        if p is pieces[0]:
+            hi = L
+        if callable(p.factor):
+            out.append(_tracked(base, p.factor, L, lo, hi))
+        elif float(p.factor) == 1.0:
+            out.append(PieceInverse(lo, hi, base.kappa_d, base.kappa))
+        else:
+            out.append(_constant(base, float(p.factor), lo, hi))
+    return FieldInverse(out, max(t.error for t in tables.values()),
+                        all(t.smooth for t in tables.values()),
+                        sum(t.nodes for t in tables.values()))
+
+
+def _constant(base: ScalarInverse, c: float, lo: float, hi: float) -> PieceInverse:
+    ic = 1.0 / c
+    kd0, k0 = base.kappa_d, base.kappa
+
+    def kappa_d(q: float) -> tuple[float, float]:
+        k, dk = kd0(q * ic)
+        return k, dk * ic
+
+    return PieceInverse(lo, hi, kappa_d, lambda q: k0(q * ic))
+
+
+def _tracked(base: ScalarInverse, factor: Callable[[float], float], length: float, lo: float,
+             hi: float) -> PieceInverse:
+    track = [lo]
+    kd0, k0 = base.kappa_d, base.kappa
+
+    def kappa_d(q: float) -> tuple[float, float]:
+        ic = 1.0 / factor(length - track[0])
+        k, dk = kd0(q * ic)
+        return k, dk * ic
+
+    def kappa(q: float) -> float:
+        return k0(q / factor(length - track[0]))
+
+    return PieceInverse(lo, hi, kappa_d, kappa, track)

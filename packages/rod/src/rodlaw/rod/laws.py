@@ -28,6 +28,12 @@ class Law(Protocol):
     it is less smooth than elsewhere (e.g. where a fitted law joins its linear extension, a
     jump in dQ2/dkappa2). The solvers' tables then put nodes there instead of resolving the
     join with a fine grid.
+
+    This protocol is that of a homogeneous law (the same at every section). A rod's law may
+    also be a *field law* psi(kappa, s) that varies along the arc length
+    (:class:`~rodlaw.rod.fields.SeparableLaw`, :class:`~rodlaw.rod.fields.PiecewiseLaw`; see
+    :mod:`rodlaw.rod.fields`): its methods take ``(kappa, s)`` and it has
+    ``homogeneous = False``.
     """
 
     def moment(self, kappa: np.ndarray) -> np.ndarray:
@@ -141,11 +147,34 @@ class TabulatedLaw:
                                  inside))
 
 
-def check_law(law: object, name: str) -> Law:
-    """Check that ``law`` provides moment, stiffness and curvature."""
+def check_law(law: object, name: str, length: float | None = None) -> Law:
+    """Check that ``law`` provides moment, stiffness and curvature.
+
+    A field law (``law.homogeneous is False``, :mod:`rodlaw.rod.fields`) must also provide
+    ``breaks``, ``length``, ``at`` and ``stiffness_range``; with ``length`` given (the rod's
+    length), its own length must equal it to 1e-12 relative.
+
+    Raises
+    ------
+    TypeError
+        A method or attribute is missing.
+    ValueError
+        A field law whose length differs from ``length``.
+    """
     missing = [m for m in ("moment", "stiffness", "curvature") if not callable(getattr(law, m,
                                                                                          None))]
     if missing:
         raise TypeError(f"{name} must provide moment, stiffness and curvature; "
                         f"{type(law).__name__} lacks {', '.join(missing)}")
+    if getattr(law, "homogeneous", True) is False:
+        lacks = [a for a in ("breaks", "length", "at", "stiffness_range", "pieces")
+                 if not hasattr(law, a)]
+        if lacks:
+            raise TypeError(f"{name} is a field law (homogeneous = False) but "
+                            f"{type(law).__name__} lacks {', '.join(lacks)}")
+        own = float(law.length)  # type: ignore[attr-defined]
+        if length is not None and not abs(own - float(length)) <= 1e-12 * abs(float(length)):
+            raise ValueError(f"{name}: the field law's length {own!r} differs from the rod's "
+                             f"length {float(length)!r}; build the law on [0, {float(length):g}] "
+                             "(edges[-1] or the spline's last knot = L)")
     return law  # type: ignore[return-value]

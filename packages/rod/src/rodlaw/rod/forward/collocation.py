@@ -35,9 +35,12 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.polynomial import chebyshev as C
 from scipy.fft import dct
+from scipy.sparse import csc_matrix
+from scipy.sparse.linalg import splu
 
 from .._checks import check_scales, vector3
 from ..fastlaw import probing
+from ..fields import is_field_law
 from ..laws import Law
 from .planar import PlanarSolution, RodWarning
 
@@ -121,6 +124,10 @@ class _System:
         j[-1] = k[-1] * self.D[-1]
         return j
 
+    def solve(self, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """The Newton step: ``jac^-1 rhs`` (dense LU)."""
+        return np.linalg.solve(jac, rhs)
+
     def newton(self, theta: np.ndarray, lam: float, tol: float, maxiter: int = 40
                ) -> tuple[np.ndarray, int, bool]:
         """Damped Newton; converged when the update is at most ``tol`` (relative to
@@ -132,8 +139,8 @@ class _System:
         scale = 1.0 + abs(lam) * (abs(self.moment) + self.L * float(np.hypot(*self.force[:2])))
         for it in range(1, maxiter + 1):
             try:
-                step = np.linalg.solve(self.jacobian(theta, lam), -r)
-            except np.linalg.LinAlgError:
+                step = self.solve(self.jacobian(theta, lam), -r)
+            except (np.linalg.LinAlgError, RuntimeError):
                 return theta, it, False
             small = tol * max(1.0, float(np.max(np.abs(theta))))
             t = 1.0
@@ -195,15 +202,23 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
 
 def _stable(sys_: _System, theta: np.ndarray) -> bool:
     """Second variation positive on the collocated operator (dead loads)."""
+    return _lowest(sys_, theta) > 0
+
+
+def _lowest(sys_: _System, theta: np.ndarray) -> float:
+    """Smallest real part of the finite eigenvalues of the second variation (-inf if none)."""
     a = -sys_.jacobian(theta, 1.0)
     a[0] = 0.0
     a[0, 0] = 1.0
     b = np.eye(theta.size)
     b[0, 0] = b[-1, -1] = 0.0
+    constraints = getattr(sys_, "constraints", None)  # the rows of the element interfaces
+    if constraints is not None:
+        b[constraints, constraints] = 0.0
     with np.errstate(all="ignore"):
         ev = sla.eigvals(a, b)
     finite = ev[np.isfinite(ev)]
-    return bool(finite.size and np.min(finite.real) > 0)
+    return float(np.min(finite.real)) if finite.size else -math.inf
 
 
 def _tail(coefficients: np.ndarray) -> float:
@@ -239,9 +254,15 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
     coarser one's discretization error. At the node budget the finest solve is returned
     with the change from the one before (a bound on its error), or the solve raises.
 
+    A field law (:mod:`rodlaw.rod.fields`) is solved on one Chebyshev element per interval
+    between its breaks and ``joints`` (a spline field's knots, where a derivative jumps)
+    (:func:`_solve_field`): the elements meet at the jumps, with theta and
+    the moment continuous there, so the series converge spectrally on each element and the
+    stated error estimate (the change at a doubling of the nodes per element) holds.
+
     Parameters
     ----------
-    law : Law
+    law : Law or field law
         Bending law about a2; ``curvature`` is never called, so non-monotone laws work.
     length : float
         Rod length L (> 0).
@@ -288,6 +309,9 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
     if not (np.isfinite(tol) and 0 < tol < 1):
         raise ValueError(f"tol must be in (0, 1), got {tol!r}")
     n = int(nodes)
+    if is_field_law(law):
+        return _solve_field(law, L, f, mz, follower, tol, n, int(max_nodes), stations,
+                            max_steps)
     k0 = float(np.asarray(law.stiffness(np.zeros(1)))[0])
     check_scales(L, {"law": k0}, vector3((f[0], f[1], 0.0), "force"),
                  vector3((0.0, 0.0, mz), "moment_z"))
@@ -365,3 +389,282 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
         moment=np.asarray(law.moment(kappa), dtype=float), tip_angle=float(theta[-1]),
         error_estimate=float(max(change, tail * L, tol * L)), stable=stable,
         method="collocation", nodes=n, iterations=iterations, _at=at)
+
+
+# ----------------------------------------------------------------------------- field laws
+
+#: Chebyshev intervals per element at the first level of a field law's collocation.
+_FIELD_FIRST = 8
+
+
+class _FieldSystem(_System):
+    """The collocated planar rod on m Chebyshev elements (one per interval of a field law).
+
+    Unknowns: theta at the n + 1 Lobatto nodes of each element (element k's block is
+    ``theta[k (n+1) : (k+1) (n+1)]``, nodes from its start to its end; the interface values
+    appear in both neighbours). Each element collocates the equilibrium at its interior
+    nodes; its end rows hold the clamp ``theta(0) = 0`` (first element), the continuity of
+    the moment at its start (the others), the continuity of theta at its end (all but the
+    last) and the tip moment (the last). Each element's law is its interval's (``interval``),
+    also at its closing edge.
+    """
+
+    def __init__(self, law: Any, length: float, n: int, force: np.ndarray, moment: float,
+                 follower: bool, edges: np.ndarray, interval: np.ndarray) -> None:
+        self.law, self.L, self.n = law, length, n
+        self.force, self.moment, self.follower = force, moment, follower
+        self.edges = edges
+        m = edges.size - 1
+        self.m = m
+        x, dx = _cheb(n)
+        self.x, self.dx = x, dx
+        self.h = np.diff(edges)
+        self.scale = -2.0 / self.h  # d/ds = scale d/dx on each element
+        self.s = (edges[:-1, None] + 0.5 * self.h[:, None] * (1.0 - x[None, :])).ravel()
+        self.elem = np.repeat(interval, n + 1)  # the law's interval of each node
+        size = m * (n + 1)
+        blk = np.arange(m)[:, None] * (n + 1)
+        self._rows = (blk[:, :, None] + np.arange(n + 1)[None, :, None]).repeat(n + 1, axis=2)
+        self._cols = np.transpose(self._rows, (0, 2, 1))
+        self.first = blk[:, 0]  # row of each element's start node
+        self.last = blk[:, 0] + n  # row of its end node
+        self.constraints = np.unique(np.concatenate([self.first, self.last]))
+        self.size = size
+
+    def solve(self, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """The Newton step by sparse LU (the elements couple only through their interfaces)."""
+        x = splu(csc_matrix(jac)).solve(rhs)
+        if not np.all(np.isfinite(x)):
+            raise np.linalg.LinAlgError("singular collocation Jacobian")
+        return x
+
+    def _kappa(self, th: np.ndarray) -> np.ndarray:
+        return (th @ self.dx.T) * self.scale[:, None]
+
+    def residual(self, theta: np.ndarray, lam: float) -> np.ndarray:
+        m, n = self.m, self.n
+        th = theta.reshape(m, n + 1)
+        kappa = self._kappa(th)
+        q = np.asarray(self.law.moment(kappa.ravel(), self.s, interval=self.elem),
+                       dtype=float).reshape(m, n + 1)
+        fx, fy = self.global_force(theta, lam)
+        r = (q @ self.dx.T) * self.scale[:, None] + fy * np.cos(th) - fx * np.sin(th)
+        r[0, 0] = th[0, 0]
+        r[1:, 0] = q[1:, 0] - q[:-1, n]
+        r[:-1, n] = th[:-1, n] - th[1:, 0]
+        r[-1, n] = q[-1, n] - lam * self.moment
+        return r.ravel()
+
+    def jacobian(self, theta: np.ndarray, lam: float) -> np.ndarray:
+        m, n, dx = self.m, self.n, self.dx
+        th = theta.reshape(m, n + 1)
+        kappa = self._kappa(th)
+        k = np.asarray(self.law.stiffness(kappa.ravel(), self.s, interval=self.elem),
+                       dtype=float).reshape(m, n + 1)
+        fx, fy = self.global_force(theta, lam)
+        c, s = np.cos(theta), np.sin(theta)
+        blocks = (dx[None, :, :] * k[:, None, :]) @ dx * (self.scale**2)[:, None, None]
+        j = np.zeros((self.size, self.size))
+        j[self._rows, self._cols] = blocks
+        j[np.diag_indices_from(j)] -= fy * s + fx * c
+        if self.follower:
+            j[:, -1] += fx * c + fy * s
+        j[self.constraints] = 0.0
+        j[0, 0] = 1.0
+        cols = np.arange(n + 1)
+        # moment continuity at the start of elements 1..m-1
+        rows = self.first[1:]
+        j[rows[:, None], self.first[1:, None] + cols] = ((k[1:, 0] * self.scale[1:])[:, None]
+                                                         * dx[0])
+        j[rows[:, None], self.first[:-1, None] + cols] = -((k[:-1, n] * self.scale[:-1])[:, None]
+                                                           * dx[n])
+        # theta continuity at the end of elements 0..m-2
+        j[self.last[:-1], self.last[:-1]] = 1.0
+        j[self.last[:-1], self.first[1:]] = -1.0
+        # the tip moment
+        j[-1, self.first[-1] + cols] = k[-1, n] * self.scale[-1] * dx[n]
+        return j
+
+
+def _element_series(values: np.ndarray) -> np.ndarray:
+    """Chebyshev coefficients per element: values (m, n+1, ...) -> (n+1, m, ...)."""
+    return _coefficients(np.moveaxis(values, 1, 0))
+
+
+def _element_integral(coef: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Series (n+2, m, ...) of the integral from s = 0 of series ``coef`` (n+1, m, ...) in s.
+
+    Each element's antiderivative starts at its start node (x = 1) and is offset by the
+    integral over the elements before it."""
+    shape = (1, h.size) + (1,) * (coef.ndim - 2)
+    ic = C.chebint(coef, m=1, lbnd=1.0, axis=0) * (-0.5 * h).reshape(shape)
+    ends = C.chebval(-1.0, ic)  # (m, ...): each element's integral
+    ic[0] += np.concatenate([np.zeros((1, *ends.shape[1:])), np.cumsum(ends, axis=0)[:-1]])
+    return ic
+
+
+def _field_shape(sys_: _FieldSystem, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-element Chebyshev coefficients of the tangent and of the positions."""
+    th = theta.reshape(sys_.m, sys_.n + 1)
+    tangent = _element_series(np.stack([np.cos(th), np.sin(th)], axis=-1))
+    return tangent, _element_integral(tangent, sys_.h)
+
+
+def _field_change(sys_: _FieldSystem, fine: np.ndarray, coarse: np.ndarray) -> float:
+    """Largest distance between two per-element position series at the nodes of ``sys_``."""
+    d = np.moveaxis(C.chebval(sys_.x, fine) - C.chebval(sys_.x, coarse), 1, -1)
+    return float(np.max(np.hypot(d[..., 0], d[..., 1])))
+
+
+def _at_stations(coef: np.ndarray, edges: np.ndarray, s: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-element series (n+1, m, ...) at arc lengths ``s`` (right-continuous at an edge),
+    and the element of each station."""
+    m = edges.size - 1
+    idx = np.clip(np.searchsorted(edges, s, side="right") - 1, 0, m - 1)
+    h = edges[idx + 1] - edges[idx]
+    x = 1.0 - 2.0 * (s - edges[idx]) / h
+    c = coef[:, idx]  # (n+1, ns, ...)
+    if c.ndim == 2:
+        return C.chebval(x, c, tensor=False), idx
+    flat = c.reshape(c.shape[0], c.shape[1], -1)
+    out = np.stack([C.chebval(x, flat[:, :, i], tensor=False) for i in range(flat.shape[2])],
+                   axis=-1)
+    return out.reshape((s.size, *c.shape[2:])), idx
+
+
+#: Linear finite elements per collocation element in the stability test of a field law.
+_STABILITY_SUBDIVISION = 32
+
+
+def _stable_field(law: Any, edges: np.ndarray, interval: np.ndarray, a: np.ndarray,
+                  dcoef: np.ndarray, force: np.ndarray) -> bool:
+    """Second variation ``int Q'(kappa, s) v'^2 + (F . t) v^2 ds`` (``v(0) = 0``) positive
+    definite (dead loads), by Sylvester's law of inertia: the pivots of its linear finite-
+    element matrix (``_STABILITY_SUBDIVISION`` elements per collocation element, midpoint
+    values from the solution's series; a symmetric tridiagonal matrix) are all positive.
+    A dense eigenproblem of the collocated operator, as for a homogeneous law, would cost
+    seconds for tens of elements."""
+    m = edges.size - 1
+    u = np.arange(_STABILITY_SUBDIVISION) / _STABILITY_SUBDIVISION
+    nodes = np.append((edges[:-1, None] + np.diff(edges)[:, None] * u[None, :]).ravel(),
+                      edges[-1])
+    mid = 0.5 * (nodes[:-1] + nodes[1:])
+    h = np.diff(nodes)
+    el = np.repeat(np.arange(m), _STABILITY_SUBDIVISION)
+    x = 1.0 - 2.0 * (mid - edges[el]) / (edges[el + 1] - edges[el])
+    kappa = C.chebval(x, dcoef[:, el], tensor=False)
+    theta = C.chebval(x, a[:, el], tensor=False)
+    k = np.asarray(law.stiffness(kappa, mid, interval=interval[el]), dtype=float) / h
+    p = 0.5 * h * (force[0] * np.cos(theta) + force[1] * np.sin(theta))
+    # unknowns v_1..v_N (v_0 = 0): diag_i = k_{i-1} + k_i + p_{i-1} + p_i (the last without
+    # element i), off_i = -k_i
+    diag = k + p
+    diag[:-1] += k[1:] + p[1:]
+    off = -k[1:]
+    d = float(diag[0])
+    if not d > 0:
+        return False
+    for di, oi in zip(diag[1:].tolist(), off.tolist(), strict=True):  # the pivots along s
+        d = di - oi * oi / d
+        if not d > 0:
+            return False
+    return True
+
+
+def _solve_field(law: Any, L: float, f: np.ndarray, mz: float, follower: bool, tol: float,
+                 nodes: int, max_nodes: int, stations: int | np.ndarray, max_steps: int
+                 ) -> PlanarSolution:
+    """:func:`solve_collocation` for a field law: one element per interval between breaks
+    (and joints: a spline field's knots).
+
+    Each element starts with ``max(8, nodes // m)`` Chebyshev intervals, doubled (on every
+    element) until the largest tail over the elements is below ``tol`` and the positions move
+    by at most ``tol * L``; the budget is ``max(max_nodes, 16 m)`` intervals in all (two
+    levels at least, so that the change is measured).
+    """
+    if not abs(float(law.length) - L) <= 1e-12 * L:
+        raise ValueError(f"law: the field law's length {law.length!r} differs from the rod's "
+                         f"length {L!r}; build the law on [0, {L:g}]")
+    # elements: between the breaks, and the joints (a spline field's knots), where the law is
+    # less smooth in s; each element takes the law of the interval it lies in
+    edges = np.array([0.0, *sorted({*law.breaks, *getattr(law, "joints", ())}), L])
+    m = edges.size - 1
+    law_edges = np.array([0.0, *law.breaks, L])
+    interval = np.clip(np.searchsorted(law_edges, 0.5 * (edges[:-1] + edges[1:]),
+                                       side="right") - 1, 0, law_edges.size - 2)
+    lo, hi = law.stiffness_range()
+    check_scales(L, {"law (smallest over s)": float(lo), "law (largest over s)": float(hi)},
+                 vector3((f[0], f[1], 0.0), "force"), vector3((0.0, 0.0, mz), "moment_z"))
+    budget = max(max_nodes, 2 * _FIELD_FIRST * m)
+    n = max(_FIELD_FIRST, nodes // m)
+    sys_ = _FieldSystem(law, L, n, f, mz, follower, edges, interval)
+    # linear (small deflection) guess: theta' = (M + Fy (L - s)) / Q'(0, s)
+    with probing():
+        k0 = np.asarray(law.stiffness(np.zeros(sys_.size), sys_.s, interval=sys_.elem),
+                        dtype=float)
+    if np.all(np.isfinite(k0)) and np.all(k0 > 0):
+        rate = ((mz + f[1] * (L - sys_.s)) / k0).reshape(m, n + 1)
+        series = _element_integral(_element_series(rate), sys_.h)
+        theta = C.chebval(sys_.x, series).ravel()
+    else:
+        theta = np.zeros(sys_.size)
+    iterations = 0
+    prev: tuple[_FieldSystem, np.ndarray, np.ndarray, np.ndarray, float] | None = None
+    change = math.inf
+    while True:
+        with probing():
+            theta, its = _continuation(sys_, theta, tol, max_steps,
+                                       far=1.0 if prev is None else math.inf)
+        iterations += its
+        a = _element_series(theta.reshape(m, sys_.n + 1))
+        tangent, rc = _field_shape(sys_, theta)
+        cur = (sys_, theta, a, rc, max(_tail(a), _tail(tangent)))
+        if prev is not None:
+            change = _field_change(sys_, rc, prev[3])
+            if prev[4] <= tol and change <= tol * L:
+                sys_, theta, a, rc, tail = prev
+                break
+            if 2 * m * sys_.n > budget:
+                # the budget: the finest level, with twice the change from the coarser one as
+                # its error (an unresolved series need not converge monotonically: measured on
+                # a PCHIP-tabulated base law, the finest level's error exceeded the change)
+                sys_, theta, a, rc, tail = cur
+                change *= 2.0
+                break
+        log.debug("field collocation: %d elements of %d intervals, tail %.3g, position change "
+                  "%.3g (tol %.3g): doubling", m, sys_.n, cur[4], change, tol)
+        prev = cur
+        sys_ = _FieldSystem(law, L, 2 * sys_.n, f, mz, follower, edges, interval)
+        theta = C.chebval(sys_.x, a).ravel()
+    if not (tail <= 100 * tol and change <= 100 * tol * L):
+        turns = float(np.max(np.abs(theta)) / (2 * math.pi))
+        raise CollocationError(
+            f"collocation did not resolve the shape within its node budget ({budget} Chebyshev "
+            f"intervals over {m} elements): at {sys_.n} intervals per element the positions "
+            f"still moved by {change:.3g} ({change / L:.2g} L) when the intervals were doubled, "
+            f"and the Chebyshev tail of the tangent is {tail:.3g} (target {tol:.3g}). The rod "
+            f"turns through {turns:.3g} full turns: raise the node budget max_nodes "
+            "(--max-nodes), loosen the tolerance, or reduce the load")
+    dcoef = C.chebder(a, axis=0) * (-2.0 / sys_.h)[None, :]
+    with probing():
+        stable = None if follower else _stable_field(law, edges, interval, a, dcoef, f)
+    if stable is False:
+        warnings.warn("the collocation solution is unstable (the second variation of the "
+                      "energy is not positive): another equilibrium may be the physical one",
+                      RodWarning, stacklevel=3)
+    def at(sv: np.ndarray) -> np.ndarray:
+        pos = np.zeros((sv.size, 3))
+        pos[:, :2] = _at_stations(rc, edges, sv)[0]
+        return pos
+
+    s = (np.linspace(0.0, L, stations) if isinstance(stations, int | np.integer)
+         else np.asarray(stations, dtype=float))
+    kappa, idx = _at_stations(dcoef, edges, s)
+    idx = interval[idx]
+    theta_s = _at_stations(a, edges, s)[0]
+    return PlanarSolution(
+        s=s, positions=at(s), theta=theta_s, curvature=kappa,
+        moment=np.asarray(law.moment(kappa, s, interval=idx), dtype=float),
+        tip_angle=float(theta[-1]), error_estimate=float(max(change, tail * L, tol * L)),
+        stable=stable, method="collocation", nodes=m * sys_.n, iterations=iterations, _at=at)

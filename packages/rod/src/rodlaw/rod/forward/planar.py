@@ -27,6 +27,10 @@ Speed: the integrations use LSODA through :func:`scipy.integrate.odeint`
 (compiled step control, a Python right-hand side in plain floats); a general
 law's inverse is tabulated once per solve on the moment range the loads can
 reach, ``|q| <= |M| + |F| L`` (:mod:`rodlaw.rod.fastlaw`).
+
+A law that varies along s (:mod:`rodlaw.rod.fields`) is integrated interval by interval
+(:func:`odeint_pieces`): LSODA restarts at each break, which is its critical point, so no
+step straddles a jump; the scan of tip angles integrates all of them as one system.
 """
 
 from __future__ import annotations
@@ -42,7 +46,8 @@ import numpy as np
 from scipy.integrate import ODEintWarning, odeint
 
 from .._checks import RodWarning, check_scales, vector3
-from ..fastlaw import probing, scalar_inverse
+from ..fastlaw import PieceInverse, field_inverse, probing
+from ..fields import is_field_law
 from ..laws import Law
 
 __all__ = ["PlanarSolution", "RodWarning", "ShootingError", "solve_planar"]
@@ -146,6 +151,108 @@ def _odeint(rhs: Callable, y0: list[float], grid: np.ndarray, rtol: float, atol:
     return y
 
 
+def _field_flattening(law: Any, qmax: float) -> str | None:
+    """:func:`_flattening` for each distinct section law of a field law (or the law itself)."""
+    if not is_field_law(law):
+        return _flattening(law, qmax)
+    seen: set[int] = set()
+    for p in law.pieces():
+        if id(p.law) in seen:
+            continue
+        seen.add(id(p.law))
+        why = _flattening(p.law, qmax / float(p.factor_range[0]))
+        if why is not None:
+            return f"on s in [{p.start:.4g}, {p.end:.4g}]: {why}"
+    return None
+
+
+def check_invertible(law: Any) -> None:
+    """Refuse a law (homogeneous or field) whose curvature(moment) does not exist, up front."""
+    if is_field_law(law):
+        for p in law.pieces():
+            p.law.curvature(np.zeros(1))
+    else:
+        law.curvature(np.zeros(1))
+
+
+def zero_stiffness(law: Any, name: str) -> dict[str, float]:
+    """The stiffness at zero curvature by name, for :func:`check_scales` (a field law: its
+    smallest and largest over s)."""
+    with probing():
+        if is_field_law(law):
+            lo, hi = law.stiffness_range()
+            return {f"{name} (smallest over s)": float(lo), f"{name} (largest over s)": float(hi)}
+        return {name: float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])}
+
+
+def curvature_scale(law: Any, qmax: float) -> float:
+    """Largest |curvature| the moments ``+-qmax`` give (over the sections of a field law)."""
+    laws = ([(p.law, qmax / float(p.factor_range[0])) for p in law.pieces()]
+            if is_field_law(law) else [(law, qmax)])
+    out = 1e-300
+    with probing():
+        for lw, q in laws:
+            k = np.asarray(lw.curvature(np.array([-q, q])), dtype=float)
+            out = max(out, float(np.max(np.abs(k))))
+    return out
+
+
+def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[PieceInverse],
+                  y0: list[float], grid: np.ndarray, rtol: float, atol: float,
+                  explain: Callable[[], str | None] | None = None, critical: bool = False
+                  ) -> np.ndarray:
+    """:func:`_odeint` on ``grid`` (increasing, from ``pieces[0].lo``), piece by piece.
+
+    Each piece of the law is integrated by its own call (the integrator restarts at every
+    break, so no step straddles a jump), from the state the previous piece reached; a law
+    that is a single constant piece is one call, exactly as a homogeneous law. With
+    ``critical`` (a field law) every piece, even a single one, is integrated with its end as
+    LSODA's critical point, so the law is never evaluated beyond its interval.
+    """
+    def bound(p: PieceInverse) -> Callable:
+        rhs = make_rhs(p)
+        if p.track is None:
+            return rhs
+        track = p.track
+
+        def tracked(sp: float, y: np.ndarray) -> list[float]:
+            track[0] = sp
+            return rhs(sp, y)
+
+        return tracked
+
+    if len(pieces) == 1 and not critical:
+        return _odeint(bound(pieces[0]), y0, grid, rtol, atol, explain)
+    out = np.full((grid.size, len(y0)), np.nan)
+    out[0] = y0
+    y = list(y0)
+    # grid points within (lo, hi] of each piece (the first: [lo, hi] after the initial point;
+    # the last: everything beyond lo), so that every point is filled exactly once
+    lo = np.searchsorted(grid, [p.lo for p in pieces], side="right").tolist()
+    hi = np.searchsorted(grid, [p.hi for p in pieces], side="right").tolist()
+    lo[0], hi[-1] = 1, grid.size
+    with warnings.catch_warnings():  # failures are reported below, as errors
+        warnings.simplefilter("ignore", ODEintWarning)
+        for p, a, b in zip(pieces, lo, hi, strict=True):
+            times = [p.lo, *grid[a:b].tolist()]
+            if times[-1] < p.hi:
+                times.append(p.hi)
+            # tcrit: LSODA never steps past the piece's end (it would otherwise overshoot
+            # and interpolate back, evaluating this piece's law beyond its interval)
+            ys, info = odeint(bound(p), y, times, rtol=rtol, atol=atol, tfirst=True,
+                              full_output=True, mxstep=20000, tcrit=[p.hi])
+            if info["message"] != "Integration successful.":
+                why = explain() if explain is not None else None
+                raise ShootingError(
+                    f"the rod integration failed ({info['message'].strip()}) on s in "
+                    f"[{grid[-1] - p.hi:.6g}, {grid[-1] - p.lo:.6g}]: "
+                    + (why or "loosen rtol/atol or check that the law is finite on the loads' "
+                       "moment range"))
+            out[a:b] = ys[1:1 + b - a]
+            y = ys[-1].tolist()
+    return out
+
+
 def _flattening(law: Law, qmax: float, ratio: float = 1e-2) -> str | None:
     """Where the law's stiffness nearly vanishes on the moment range ``|q| <= qmax``, say so.
 
@@ -192,8 +299,10 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
 
     Parameters
     ----------
-    law : Law
-        Bending law about a2 (must be invertible: curvature(moment)).
+    law : Law or field law
+        Bending law about a2 (must be invertible: curvature(moment)); a field law
+        (:mod:`rodlaw.rod.fields`, length L) is integrated interval by interval, the
+        integrator restarted at each break.
     length : float
         Rod length L (> 0).
     force : ndarray of shape (3,)
@@ -218,37 +327,45 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     ShootingError
         No tip angle satisfies the clamp, or the integration failed.
     """
-    law.curvature(np.zeros(1))  # refuses a non-invertible law up front
+    field = is_field_law(law)
+    check_invertible(law)  # refuses a non-invertible law up front
     L = float(length)
+    if field and not abs(float(law.length) - L) <= 1e-12 * L:
+        raise ValueError(f"law: the field law's length {law.length!r} differs from the rod's "
+                         f"length {L!r}; build the law on [0, {L:g}]")
     fx, fy, mz = float(force[0]), float(force[1]), float(moment_z)
-    with probing():
-        k0 = float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])
-    check_scales(L, {"law": k0}, vector3((fx, fy, 0.0), "force"),
+    check_scales(L, zero_stiffness(law, "law"), vector3((fx, fy, 0.0), "force"),
                  vector3((0.0, 0.0, mz), "moment_z"))
     qmax = 1.05 * (abs(mz) + math.hypot(fx, fy) * L) + 1e-12
-    with probing():
-        kscale = max(abs(float(law.curvature(np.array([qmax]))[0])),
-                     abs(float(law.curvature(np.array([-qmax]))[0])), 1e-300)
-    fast = scalar_inverse(law, qmax, max(atol, rtol * kscale))
-    inv, table_err = fast.kappa_d, fast.error
+    kscale = curvature_scale(law, qmax)
+    fast = field_inverse(law, L, qmax, max(atol, rtol * kscale))
+    pieces, table_err = fast.pieces, fast.error
     count = [0]
 
     def explain() -> str | None:
-        return _flattening(law, qmax)
+        return _field_flattening(law, qmax)
 
-    def shoot_rhs(_sp: float, y: np.ndarray, gx: float, gy: float) -> list[float]:
-        th = y[1]
-        u, du = inv(y[0])
-        c, s = math.cos(th), math.sin(th)
-        return [-s * gx + c * gy, -u, -(c * gx + s * gy) * y[3], -du * y[2]]
+    def shoot_rhs(gx: float, gy: float) -> Callable[[PieceInverse], Callable]:
+        def make(p: PieceInverse) -> Callable:
+            inv = p.kappa_d
+
+            def rhs(_sp: float, y: np.ndarray) -> list[float]:
+                th = y[1]
+                u, du = inv(y[0])
+                c, s = math.cos(th), math.sin(th)
+                return [-s * gx + c * gy, -u, -(c * gx + s * gy) * y[3], -du * y[2]]
+
+            return rhs
+
+        return make
 
     def shoot(t: float, grid: np.ndarray, tol: float) -> np.ndarray:
         """Integrate (q, theta, dq/dtL, dtheta/dtL) from the tip with tip angle t."""
         count[0] += 1
         # In the frame where the tip angle is zero the global force is rotated by -t.
         gx, gy = (fx, fy) if follower else _tip_components(t, fx, fy)
-        y = _odeint(lambda sp, y: shoot_rhs(sp, y, gx, gy), [mz, 0.0, 0.0, 1.0], grid,
-                    tol, tol * 1e-2, explain)
+        y = odeint_pieces(shoot_rhs(gx, gy), pieces, [mz, 0.0, 0.0, 1.0], grid,
+                          tol, tol * 1e-2, explain, field)
         y[:, 1] += t  # the tip-angle-zero frame back to the global one
         return y
 
@@ -262,15 +379,46 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
             y = shoot(t, ends, tol)[-1]
             return float(y[1]), float(y[3])  # clamp angle and its derivative
 
-        def scan_rhs(_sp: float, y: np.ndarray, gx: float, gy: float) -> list[float]:
-            c, s = math.cos(y[1]), math.sin(y[1])
-            return [-s * gx + c * gy, -inv(y[0])[0]]
+        def scan_rhs(gx: float, gy: float) -> Callable[[PieceInverse], Callable]:
+            def make(p: PieceInverse) -> Callable:
+                inv = p.kappa_d
+
+                def rhs(_sp: float, y: np.ndarray) -> list[float]:
+                    c, s = math.cos(y[1]), math.sin(y[1])
+                    return [-s * gx + c * gy, -inv(y[0])[0]]
+
+                return rhs
+
+            return make
 
         def clamp_angle(t: float) -> float:
             gx, gy = _tip_components(t, fx, fy)
-            y = _odeint(lambda sp, y: scan_rhs(sp, y, gx, gy), [mz, 0.0], ends, 1e-6, 1e-8,
-                        explain)
+            y = odeint_pieces(scan_rhs(gx, gy), pieces, [mz, 0.0], ends, 1e-6, 1e-8, explain)
             return float(y[-1, 1]) + t
+
+        def clamp_angles(ts: np.ndarray) -> np.ndarray:
+            """Clamp angles of the tip angles ``ts``: one by one for a homogeneous law; for a
+            field law all at once (one integration per interval of the system of all tip
+            angles), since the per-interval restarts make separate integrations costly."""
+            if not field:
+                return np.array([clamp_angle(t) for t in ts])
+            c0, s0 = np.cos(ts), np.sin(ts)
+            gx, gy = c0 * fx + s0 * fy, -s0 * fx + c0 * fy
+            k = ts.size
+
+            def make(p: PieceInverse) -> Callable:
+                kap = p.kappa
+
+                def rhs(_sp: float, y: np.ndarray) -> np.ndarray:
+                    th = y[k:]
+                    u = np.array([kap(v) for v in y[:k].tolist()])
+                    return np.concatenate([-np.sin(th) * gx + np.cos(th) * gy, -u])
+
+                return rhs
+
+            y = odeint_pieces(make, pieces, [mz] * k + [0.0] * k, ends, 1e-6, 1e-8, explain,
+                              True)
+            return y[-1, k:] + ts
 
         # scan the tip angles; where it finds no stable root (two close roots between samples
         # cancel their sign changes), scan again at doubled density, up to 8x
@@ -279,7 +427,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         reaches: dict[float, float] = {}  # int |d theta(s) / d tip angle| ds of each root
         n_scan = scan
         grid = np.linspace(-math.pi, math.pi, n_scan + 1)
-        vals = np.array([clamp_angle(t) for t in grid])
+        vals = clamp_angles(grid)
         count[0] += grid.size
         while True:
             found = sorted(stab)
@@ -302,7 +450,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
             log.debug("shooting: no stable tip angle among %d scanned: scanning %d",
                       n_scan, 2 * n_scan)
             mid = 0.5 * (grid[:-1] + grid[1:])
-            new = np.array([clamp_angle(t) for t in mid])
+            new = clamp_angles(mid)
             count[0] += mid.size
             grid = np.insert(grid, np.arange(1, grid.size), mid)
             vals = np.insert(vals, np.arange(1, vals.size), new)
@@ -329,17 +477,23 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     # Final pass: (q, theta, x, y) in the tip-angle-zero frame, at the stations and the clamp.
     gx, gy = (fx, fy) if follower else _tip_components(tip, fx, fy)
 
-    def rhs(_sp: float, y: np.ndarray) -> list[float]:
-        th = y[1]
-        u = inv(y[0])[0]
-        c, s = math.cos(th), math.sin(th)
-        return [-s * gx + c * gy, -u, -c, -s]
+    def make_rhs(p: PieceInverse) -> Callable:
+        inv = p.kappa_d
+
+        def rhs(_sp: float, y: np.ndarray) -> list[float]:
+            th = y[1]
+            u = inv(y[0])[0]
+            c, s = math.cos(th), math.sin(th)
+            return [-s * gx + c * gy, -u, -c, -s]
+
+        return rhs
 
     def final(sp: np.ndarray, rt: float = rtol, at: float = atol) -> np.ndarray:
         """States (4, m) at s' values ``sp`` (any order), integrated from the tip."""
         order = np.argsort(sp)
         grid = np.concatenate([[0.0], sp[order]])
-        y = _odeint(rhs, [mz, 0.0, 0.0, 0.0], grid, rt, at, explain)[1:]
+        y = odeint_pieces(make_rhs, pieces, [mz, 0.0, 0.0, 0.0], grid, rt, at, explain,
+                          field)[1:]
         out = np.empty((4, sp.size))
         out[:, order] = y.T
         return out
@@ -372,7 +526,8 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     theta = y[1] + rot
     return PlanarSolution(
         s=s, positions=_place(y, shift), theta=theta,
-        curvature=np.asarray(law.curvature(q), dtype=float), moment=q, tip_angle=float(rot),
+        curvature=np.asarray(law.curvature(q, s) if field else law.curvature(q), dtype=float),
+        moment=q, tip_angle=float(rot),
         other_tip_angles=others,
         error_estimate=float(turn + table_err * L * L + max(rtol * L, integration)),
         stable=stable,

@@ -11,11 +11,17 @@ from typing import Any
 import numpy as np
 
 from .._checks import SCALE_RANGE, check_scales, vector3
-from ..fastlaw import probing
+from ..fields import is_field_law
 from ..laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
 from .collocation import CollocationError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
-from .planar import PlanarSolution, ShootingError, solve_planar
+from .planar import (
+    PlanarSolution,
+    ShootingError,
+    check_invertible,
+    solve_planar,
+    zero_stiffness,
+)
 
 __all__ = ["Rod", "RodSolution", "planar_model", "solve_forward"]
 
@@ -34,6 +40,9 @@ class Rod:
         Laws about a1 (+y at rest) and a2 (+z at rest).
     torsion : Law
         Law about a3 (the tangent).
+
+    Each law may be homogeneous or a field law psi(kappa, s) (:mod:`rodlaw.rod.fields`)
+    whose ``length`` must equal ``length`` (to 1e-12 relative).
     """
 
     length: float
@@ -47,9 +56,9 @@ class Rod:
                              f"{self.length!r}")
         if len(self.bending) != 2:
             raise ValueError("bending must be two laws: (about a1, about a2)")
-        check_law(self.bending[0], "bending[0] (about a1)")
-        check_law(self.bending[1], "bending[1] (about a2)")
-        check_law(self.torsion, "torsion (about a3)")
+        check_law(self.bending[0], "bending[0] (about a1)", self.length)
+        check_law(self.bending[1], "bending[1] (about a2)", self.length)
+        check_law(self.torsion, "torsion (about a3)", self.length)
 
 
 @dataclass
@@ -117,6 +126,23 @@ class _Reflected:
 
     def curvature(self, moment: Any) -> Any:
         return -np.asarray(self.law.curvature(-np.asarray(moment, dtype=float)))
+
+
+def _reflect_section(law: Law) -> Law:
+    """A section law of a field law reflected as :class:`_Reflected` does (fast paths kept: a
+    linear law is its own reflection; a table's reflection is the reflected table)."""
+    if type(law) is LinearLaw:
+        return law
+    if type(law) is TabulatedLaw:
+        return TabulatedLaw(-law.kappa_table[::-1], -law.moment_table[::-1])
+    return _Reflected(law)
+
+
+def _reflected(law: Any) -> Any:
+    """The planar law of the x-z plane of ``law`` (homogeneous or field law)."""
+    if is_field_law(law):
+        return law.map_sections(_reflect_section)
+    return _Reflected(law)
 
 
 METHODS = ("auto", "elastica", "shooting", "collocation")
@@ -196,7 +222,10 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
         planar force without moment (unless it compresses the rod past the
         first buckling load, where several equilibria exist), else shooting;
         collocation for a planar law that is not invertible. ``"collocation"`` is planar only;
-        ``"elastica"`` raises where the closed form does not apply.
+        ``"elastica"`` raises where the closed form does not apply. A field law (varying
+        along s, :mod:`rodlaw.rod.fields`) is never solved by the closed form (it is for a
+        homogeneous linear law only): shooting interval by interval, or collocation with
+        element boundaries at its breaks.
     rtol, atol : float
         Integrator tolerances (collocation: Chebyshev tail ``0.1 * rtol``). A rod
         of length outside [1, 1024] or stiffness at zero curvature outside
@@ -269,7 +298,7 @@ def _forward(rod: Rod, f: np.ndarray, m: np.ndarray, follower: bool, method: str
     if model == "planar-xy":
         law, f2, mp = rod.bending[1], np.array([f[0], f[1]]), float(m[2])
     else:  # x-z plane: planar coordinates (x, z), out-of-plane axis x cross z = -y
-        law, f2, mp = _Reflected(rod.bending[0]), np.array([f[0], f[2]]), -float(m[1])
+        law, f2, mp = _reflected(rod.bending[0]), np.array([f[0], f[2]]), -float(m[1])
     sol = None
     base = rod.bending[1 if model == "planar-xy" else 0]
     closed = isinstance(base, LinearLaw) and not follower and mp == 0.0
@@ -285,7 +314,7 @@ def _forward(rod: Rod, f: np.ndarray, m: np.ndarray, follower: bool, method: str
                          "use method='auto' or method='shooting'")
     if sol is None and method == "auto":
         try:
-            law.curvature(np.zeros(1))
+            check_invertible(law)
         except NotInvertibleError:
             log.info("the bending law is not invertible: using the collocation formulation")
             method = "collocation"
@@ -376,6 +405,9 @@ class _ScaledLaw:
 
 def _scaled_law(law: Law, lref: float, eref: float) -> Law:
     """``law`` in units of ``lref`` and ``eref`` (the fast paths of the solvers kept)."""
+    if is_field_law(law):  # each section law scaled, arc lengths in units of lref
+        return law.map_sections(  # type: ignore[attr-defined]
+            lambda section: _scaled_law(section, lref, eref), lref)
     if type(law) is LinearLaw:
         return LinearLaw(law.EI / eref)
     if type(law) is TabulatedLaw:
@@ -421,8 +453,7 @@ def _zero_stiffness(rod: Rod) -> dict[str, float]:
     for name, law in (("bending[0] (about a1)", rod.bending[0]),
                       ("bending[1] (about a2)", rod.bending[1]),
                       ("torsion (about a3)", rod.torsion)):
-        with probing():
-            out[name] = float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])
+        out.update(zero_stiffness(law, name))  # a field law: its smallest and largest over s
     return out
 
 

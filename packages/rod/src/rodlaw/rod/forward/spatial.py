@@ -72,14 +72,17 @@ import math
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from .._checks import RodWarning, check_scales, vector3
-from ..fastlaw import probing, scalar_inverse
+from ..fastlaw import PieceInverse, field_inverse, probing, scalar_inverse
+from ..fields import is_field_law
 from ..laws import Law, check_law
+from .planar import check_invertible, curvature_scale, zero_stiffness
 
 __all__ = ["REST_FRAME", "SpatialSolution", "solve_spatial"]
 
@@ -348,15 +351,15 @@ def _check(laws: Any, length: Any, rtol: Any, atol: Any) -> tuple[tuple[Law, Law
     if not isinstance(laws, Sequence) or len(laws) != 3:
         raise ValueError("laws must be three laws: (about a1, about a2, about a3 = torsion)")
     names = ("laws[0] (about a1)", "laws[1] (about a2)", "laws[2] (torsion, about a3)")
-    checked = tuple(check_law(law, n) for law, n in zip(laws, names, strict=True))
-    for law in checked:
-        law.curvature(np.zeros(1))  # refuses a non-invertible law up front
     try:
         length = float(length)
     except (TypeError, ValueError):
         length = math.nan
     if not (math.isfinite(length) and length > 0):
         raise ValueError(f"length must be a finite number > 0, got {length!r}")
+    checked = tuple(check_law(law, n, length) for law, n in zip(laws, names, strict=True))
+    for law in checked:
+        check_invertible(law)  # refuses a non-invertible law up front
     eps100 = 100 * np.finfo(float).eps
     if not (isinstance(rtol, int | float) and eps100 <= rtol < 1):
         raise ValueError(f"rtol must be a number in [{eps100:.3g}, 1), got {rtol!r}")
@@ -368,19 +371,125 @@ def _check(laws: Any, length: Any, rtol: Any, atol: Any) -> tuple[tuple[Law, Law
 # ----------------------------------------------------------------------------- integration
 
 
+@dataclass(frozen=True)
+class _Segment:
+    """An interval ``[lo, hi]`` of ``t = L - s`` on which no law jumps, with its inverses."""
+
+    lo: float
+    hi: float
+    kap: list[_Scalar]
+    kap_d: list[_ScalarD]
+    tracks: list[list[float]]  # inverses that depend on s read t from these
+
+
+def _segments(pieces: list[list[PieceInverse]], length: float) -> list[_Segment]:
+    """The common refinement of the three laws' pieces (all in increasing t)."""
+    cuts = sorted({0.0, length, *(p.lo for ps in pieces for p in ps),
+                   *(p.hi for ps in pieces for p in ps)})
+    cuts = [c for c in cuts if 0.0 <= c <= length]
+    out = []
+    for lo, hi in pairwise(cuts):
+        if not hi > lo:
+            continue
+        mid = 0.5 * (lo + hi)
+        own = [next(p for p in ps if p.lo <= mid <= p.hi) for ps in pieces]
+        out.append(_Segment(lo, hi, [p.kappa for p in own], [p.kappa_d for p in own],
+                            [p.track for p in own if p.track is not None]))
+    return out
+
+
+class _Joined:
+    """Integrations of consecutive segments joined as one ``solve_ivp`` result."""
+
+    def __init__(self, parts: list[Any]) -> None:
+        self.parts = parts
+        self.t = np.concatenate([p.t for p in parts])
+        self.y = np.concatenate([p.y for p in parts], axis=1)
+        self.nfev = sum(int(p.nfev) for p in parts)
+        self.status = 0
+        self.message = parts[-1].message
+        self.sol = (_JoinedDense([p.sol for p in parts], [float(p.t[-1]) for p in parts[:-1]])
+                    if all(p.sol is not None for p in parts) else None)
+
+
+class _JoinedDense:
+    """Dense output of joined segments (each ``t`` evaluated on its own segment)."""
+
+    def __init__(self, sols: list[Any], bounds: list[float]) -> None:
+        self.sols, self.bounds = sols, np.asarray(bounds)
+
+    def __call__(self, t: Any) -> np.ndarray:
+        tv = np.asarray(t, dtype=float)
+        flat = np.atleast_1d(tv)
+        idx = np.searchsorted(self.bounds, flat, side="left")
+        out = None
+        for k in np.unique(idx).tolist():
+            sel = idx == k
+            y = self.sols[k](flat[sel])
+            if out is None:
+                out = np.empty((y.shape[0], flat.size))
+            out[:, sel] = y
+        assert out is not None
+        return out[:, 0] if tv.ndim == 0 else out
+
+
 class _Shooter:
-    """Integrations from the free end for one rod (laws, length, tolerances, method)."""
+    """Integrations from the free end for one rod (laws, length, tolerances, method).
+
+    Field laws (:mod:`rodlaw.rod.fields`) are integrated segment by segment between their
+    breaks (the union over the three laws), restarting the integrator at each; the result
+    joins the segments (:class:`_Joined`)."""
 
     def __init__(self, laws: tuple[Law, Law, Law], length: float, rtol: float, atol: float,
                  half_width: float, method: str) -> None:
-        fast = [_scalar_law(law, half_width) for law in laws]
-        self.kap = [f[0] for f in fast]
-        self.kap_d = [f[1] for f in fast]
+        self.segments: list[_Segment] | None = None
+        if any(is_field_law(law) for law in laws):
+            inv = [field_inverse(law, length, max(half_width, 1e-12),
+                                 _SAMPLED_TOL * curvature_scale(law, half_width))
+                   for law in laws]
+            self.segments = _segments([f.pieces for f in inv], length)
+            smooth = all(f.smooth for f in inv)
+            self.kap, self.kap_d = self.segments[0].kap, self.segments[0].kap_d
+        else:
+            fast = [_scalar_law(law, half_width) for law in laws]
+            self.kap = [f[0] for f in fast]
+            self.kap_d = [f[1] for f in fast]
+            smooth = all(f[2] for f in fast)
         if method == "auto":  # DOP853 for smooth laws; RK45 copes better with kinks
-            method = "DOP853" if all(f[2] for f in fast) else "RK45"
+            method = "DOP853" if smooth else "RK45"
         self.method = method
         self.laws, self.length, self.rtol, self.atol = laws, length, rtol, atol
         self.nfev = 0
+
+    def _integrate(self, make: Callable[..., Callable], y0: np.ndarray, rtol: float,
+                   atol: Any, dense: bool) -> Any:
+        if self.segments is None:
+            return solve_ivp(make(self.kap, self.kap_d), (0.0, self.length), y0,
+                             method=self.method, rtol=rtol, atol=atol, dense_output=dense)
+        parts = []
+        y, step = y0, None
+        for seg in self.segments:
+            rhs = make(seg.kap, seg.kap_d)
+            if seg.tracks:
+                tracks, inner = seg.tracks, rhs
+
+                def rhs(t: float, yv: Any, tracks: list = tracks, inner: Callable = inner
+                        ) -> list[float]:
+                    for tr in tracks:
+                        tr[0] = t
+                    return inner(t, yv)
+
+            # a restart: the new segment starts with the largest step of the previous one (its
+            # own initial-step estimate would spend evaluations rediscovering it)
+            part = solve_ivp(rhs, (seg.lo, seg.hi), y, method=self.method, rtol=rtol,
+                             atol=atol, dense_output=dense,
+                             first_step=None if step is None else min(step, seg.hi - seg.lo))
+            if part.status != 0:
+                return part
+            parts.append(part)
+            y = part.y[:, -1]
+            step = float(np.max(np.diff(part.t)))
+        return _Joined(parts)
 
     def run(self, p_tip: np.ndarray, force: np.ndarray, moment: np.ndarray, *,
             variational: bool, dense: bool, rtol: float | None = None) -> Any:
@@ -388,7 +497,9 @@ class _Shooter:
         rtol = self.rtol if rtol is None else rtol
         atol: float | np.ndarray = self.atol * rtol / self.rtol
         if variational:
-            rhs = _make_rhs_var(self.kap_d, force)
+            def make(_kap: Any, kap_d: Any) -> Callable:
+                return _make_rhs_var(kap_d, force)
+
             y0 = np.concatenate([p_tip, moment, np.zeros(3), _VAR0])
             # Error control on the 10 primary states only: the variational ones (the
             # Jacobian) carry the law's derivative, which for a table has kinks, and need
@@ -398,10 +509,11 @@ class _Shooter:
             rtol = max(rtol * w, _RTOL_MIN)
             atol = np.concatenate([np.full(10, float(atol) * w), np.full(18, 1e30)])
         else:
-            rhs = _make_rhs(self.kap, force)
+            def make(kap: Any, _kap_d: Any) -> Callable:
+                return _make_rhs(kap, force)
+
             y0 = np.concatenate([p_tip, moment, np.zeros(3)])
-        sol = solve_ivp(rhs, (0.0, self.length), y0, method=self.method, rtol=rtol, atol=atol,
-                        dense_output=dense)
+        sol = self._integrate(make, y0, rtol, atol, dense)
         self.nfev += int(sol.nfev)
         if sol.status != 0:
             raise RuntimeError(f"integration of the rod failed: {sol.message}; loosen rtol/atol "
@@ -429,12 +541,53 @@ def _residual(sol: Any) -> tuple[np.ndarray, np.ndarray]:
 def _linear_rotation(laws: tuple[Law, Law, Law], length: float, force: np.ndarray,
                      moment: np.ndarray) -> np.ndarray:
     """Tip rotation vector (global, rad) of small-load beam theory (stiffness at zero)."""
+    if any(is_field_law(law) for law in laws):
+        return _linear_rotation_field(laws, length, force, moment)
     c = [1.0 / float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])
          for law in laws]
     # q(s) = M + (L - s) e_x x F; rotations about (x, y, z) use (GJ, EI1, EI2)
     return np.array([moment[0] * length * c[2],
                      (moment[1] * length - 0.5 * force[2] * length**2) * c[0],
                      (moment[2] * length + 0.5 * force[1] * length**2) * c[1]])
+
+
+def _linear_rotation_field(laws: tuple[Law, Law, Law], length: float, force: np.ndarray,
+                           moment: np.ndarray) -> np.ndarray:
+    """:func:`_linear_rotation` for laws that vary along s: the compliance ``1 / Q'(0, s)``
+    integrated against the small-load moment (Gauss-Legendre on each interval of each law:
+    exact for piecewise constant stiffness)."""
+    xg, wg = np.polynomial.legendre.leggauss(8)
+    w0, w1 = [], []  # int c ds, int (L - s) c ds
+    for law in laws:
+        edges = [0.0, *getattr(law, "breaks", ()), length]
+        a, b = np.array(edges[:-1]), np.array(edges[1:])
+        s = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * xg[None, :]).ravel()
+        w = (0.5 * (b - a)[:, None] * wg[None, :]).ravel()
+        with probing():
+            k0 = (np.asarray(law.stiffness(np.zeros(s.size), s), dtype=float)
+                  if is_field_law(law) else np.full(s.size, float(np.asarray(
+                      law.stiffness(np.zeros(1)), dtype=float).ravel()[0])))
+        c = w / k0
+        w0.append(float(np.sum(c)))
+        w1.append(float(np.sum(c * (length - s))))
+    return np.array([moment[0] * w0[2], moment[1] * w0[0] - force[2] * w1[0],
+                     moment[2] * w0[1] + force[1] * w1[1]])
+
+
+def _effective_stiffness(law: Law, length: float) -> float:
+    """The stiffness at zero curvature; for a field law its harmonic mean over s,
+    ``L / int ds / Q'(0, s)`` (the stiffness of the uniform rod with the same compliance),
+    which sets the rod's response to compression (used to trust the small-load guess)."""
+    if not is_field_law(law):
+        return min(zero_stiffness(law, "law").values())
+    xg, wg = np.polynomial.legendre.leggauss(8)
+    edges = np.array([0.0, *law.breaks, length])  # type: ignore[attr-defined]
+    a, b = edges[:-1], edges[1:]
+    s = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * xg[None, :]).ravel()
+    w = (0.5 * (b - a)[:, None] * wg[None, :]).ravel()
+    with probing():
+        k0 = np.asarray(law.stiffness(np.zeros(s.size), s), dtype=float)
+    return float(length / np.sum(w / k0))
 
 
 class _NewtonFailed(Exception):
@@ -586,7 +739,8 @@ def _solve_dead(sh: _Shooter, force: np.ndarray, moment: np.ndarray, tol: float,
     trusted: a linear tip rotation of at most ``_DIRECT_ROTATION`` rad and,
     with a tip moment (where stability cannot be assessed to catch a wrong
     branch), an axial compression below ``_DIRECT_COMPRESSION`` (in units of
-    ``EI / L^2``; Euler's load is pi^2/4); or a guess whose clamp residual is
+    ``EI / L^2``, EI the smaller bending stiffness at zero curvature, for a field law its
+    harmonic mean over s; Euler's load is pi^2/4); or a guess whose clamp residual is
     below ``_GUESS_OK`` rad (e.g. a pure moment on linear laws, for which it is
     exact). Otherwise, or when the direct result is unstable, the load is
     followed from zero. If that path has a limit point, Newton from the guess
@@ -594,8 +748,7 @@ def _solve_dead(sh: _Shooter, force: np.ndarray, moment: np.ndarray, tol: float,
     reaches). Returns the shot, its stability (None: not assessed) and a note.
     """
     phi_lin = _linear_rotation(sh.laws, sh.length, force, moment)
-    ei_min = min(float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])
-                 for law in sh.laws[:2])
+    ei_min = min(_effective_stiffness(law, sh.length) for law in sh.laws[:2])
     compression = max(0.0, -float(force[0])) * sh.length**2 / ei_min
     trusted = float(np.linalg.norm(phi_lin)) <= _DIRECT_ROTATION and (
         assess or compression < _DIRECT_COMPRESSION)
@@ -737,7 +890,8 @@ def _sampler(sol: Any, laws: tuple[Law, Law, Law], length: float, rot: np.ndarra
         frames = q_rest[:, :, [1, 2, 0]]  # a1 = Q e_y, a2 = Q e_z, a3 = Q e_x
         positions = (y[7:10].T - r_clamp) @ rot.T
         m = np.einsum("nij,ni->nj", frames, y[4:7].T @ rot.T)
-        kap = np.stack([np.asarray(law.curvature(m[:, i]), dtype=float)
+        kap = np.stack([np.asarray(law.curvature(m[:, i], s) if is_field_law(law)
+                                   else law.curvature(m[:, i]), dtype=float)
                         for i, law in enumerate(laws)], axis=1)
         return {"s": s, "positions": positions, "frames": frames, "moment": m,
                 "curvature": kap}
@@ -754,7 +908,9 @@ def solve_spatial(laws: Sequence[Law], length: float, force: Any, moment: Any, *
     ----------
     laws : (Law, Law, Law)
         Laws about a1 (bending, +y at rest), a2 (bending, +z at rest) and a3
-        (torsion); each must be invertible (``curvature(moment)``).
+        (torsion); each must be invertible (``curvature(moment)``). Each may be a field law
+        (:mod:`rodlaw.rod.fields`, of length ``length``): the integration then restarts at
+        every break of any of the three, so no step straddles a jump.
     length : float
         Rod length ``L`` (> 0, length units).
     force : array_like of shape (3,)
@@ -797,10 +953,10 @@ def solve_spatial(laws: Sequence[Law], length: float, force: Any, moment: Any, *
         raise ValueError(f"method must be one of {sorted(_METHODS)}, got {method!r}")
     f = vector3(force, "force")
     m = vector3(moment, "moment")
-    with probing():
-        zero = {name: float(np.asarray(law.stiffness(np.zeros(1)), dtype=float).ravel()[0])
-                for name, law in zip(("laws[0] (about a1)", "laws[1] (about a2)",
-                                      "laws[2] (torsion, about a3)"), laws3, strict=True)}
+    zero: dict[str, float] = {}
+    for name, law in zip(("laws[0] (about a1)", "laws[1] (about a2)",
+                          "laws[2] (torsion, about a3)"), laws3, strict=True):
+        zero.update(zero_stiffness(law, name))
     check_scales(length, zero, f, m)
     s = _stations(stations, length)
     # |m_i| <= |q(s)| <= |M| + (L - s) |F| on every trial shape (inextensible rod)
