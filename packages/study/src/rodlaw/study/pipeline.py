@@ -181,7 +181,7 @@ def _versions() -> dict[str, str]:
 
     out = {}
     for dist in ("rodlaw-study", "rodlaw-lattice", "rodlaw-rod", "rodlaw-estimators",
-                 "rodlaw-viz"):
+                 "rodlaw-viz", "rodlaw-core"):
         try:
             out[dist] = version(dist)
         except PackageNotFoundError:  # pragma: no cover - a source tree
@@ -751,6 +751,10 @@ def _references(scene: Scene, lattice: Any) -> dict[str, Any]:
         other = "a1" if ref_axis == "a2" else "a2"
         reference[other] = {k: float(v) for k, v in
                             stiffness_references(lattice, axis=other).items()}
+    if scene.lattice.profile is not None:  # the stiffness factor per cell (DESIGN.md)
+        reference["profile"] = list(scene.lattice.profile)
+    if scene.lattice.cell_types is not None:  # the sequence's letter per cell
+        reference["cell_types"] = list(scene.lattice.cell_types)
     return reference
 
 

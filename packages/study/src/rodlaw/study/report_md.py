@@ -33,6 +33,18 @@ def _pct(v: Any) -> str:
     return "n/a" if v is None else f"{100 * v:+.3f}%"
 
 
+def _profile_text(lat: dict[str, Any]) -> str:
+    """How the scene's per-cell stiffness factors were given (empty for a homogeneous one)."""
+    factors = lat.get("resolved_profile")
+    if not factors:
+        return ""
+    span = f"factors {min(factors):.3g} to {max(factors):.3g}"
+    if lat.get("sequence"):
+        types = ", ".join(f"{k} {v:g}" for k, v in (lat.get("types") or {}).items())
+        return f" with the per-cell profile of the sequence {lat['sequence']} ({types})"
+    return f" with a per-cell profile ({span})"
+
+
 def _load_text(ld: dict[str, Any]) -> str:
     return (f"force {ld['force']}, moment {ld['moment']}, "
             f"{'follower' if ld.get('follower') else 'dead'}")
@@ -165,8 +177,7 @@ def _scene_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
         ["name / source", f"{sc['name']} / {metrics.get('scene_source', '')}"],
         ["lattice", f"{lat['cells']} cells, section {lat['section'][0]}x{lat['section'][1]}, "
                     f"spacing {lat['spacing']:g}, L = {L:g}"],
-        ["spring stiffness", stiff_text + (" with a per-cell profile" if lat.get("profile")
-                                           else "")],
+        ["spring stiffness", stiff_text + _profile_text(lat)],
         *[[f"calibration {i + 1}", _load_text(ld)] for i, ld in enumerate(sc["calibration"])],
         *[[f"validation {i + 1}", _load_text(ld)] for i, ld in enumerate(sc["validation"])],
         ["measurement", f"centerline{' and section frames' if meas['frames'] else ''}"

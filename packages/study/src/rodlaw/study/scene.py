@@ -12,7 +12,10 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     section = [2, 2]            # nodes across (y, z), each >= 2
     spacing = 1.0               # > 0
     stiffness = 1.0             # > 0, or {axial = .., transverse = .., diagonal = ..} (missing: 1)
-    # profile = [...]           # optional: one factor > 0 per cell (a non-homogeneous rod)
+    # profile = [...]           # optional: one factor > 0 per cell (a non-homogeneous rod),
+    #                           # {random = [a, b, ...], seed = N} or {gradient = [clamp, tip]}
+    # sequence = "ATGC..."      # or (not both): one letter per cell, with
+    # types = {A = 0.8, T = 0.8, G = 1.2, C = 1.2}   # the stiffness factor > 0 of each letter
 
     [[calibration]]             # one table per load, at least one
     force = [0.0, 0.004, 0.0]   # required: tip force (Fx, Fy, Fz), |force| <= 1e100
@@ -51,6 +54,26 @@ The lattice's sizes (spacing, cells x spacing, stiffness x profile, and stiffnes
 must lie in [1e-100, 1e100] and the loads' magnitudes be at most 1e100 (:data:`MAX_MAGNITUDE`,
 rodlaw.lattice's own limits: beyond, its norms and products overflow); these are checked when
 the scene is loaded, naming the key (e.g. ``validation[2].force``).
+
+A non-homogeneous lattice takes one of ``[lattice] profile`` or ``sequence``, resolved when the
+scene is loaded into one stiffness factor per cell (:attr:`LatticeSpec.profile`, what the lattice
+is built with: every spring of cell i, the springs between layers i and i + 1 and those inside
+layer i + 1, is multiplied by factor i):
+
+- ``profile = [f0, f1, ...]``: the factors themselves, ``cells`` of them, each > 0;
+- ``profile = {random = [a, b, ...], seed = N}``: an i.i.d. choice per cell among the values
+  (each > 0), ``numpy.random.default_rng(N).choice(values, cells)`` (``seed`` an integer >= 0,
+  default 0);
+- ``profile = {gradient = [clamp, tip]}`` (each > 0): linear in the cell index i (equivalently in
+  the cell midpoint ``(i + 1/2) h``), ``clamp + (tip - clamp) i / (cells - 1)``: the clamp cell
+  gets exactly ``clamp`` and the tip cell exactly ``tip``;
+- ``sequence = "ATGC..."`` (one letter per cell) with ``types = {A = 0.8, ...}``: the factor of
+  each letter (each > 0; every letter of the sequence needs one). The letters per cell are
+  :attr:`LatticeSpec.cell_types` (what typed estimators see).
+
+:meth:`Scene.to_dict` writes the form given and, beside it, the resolved factors as
+``[lattice] resolved_profile``; reading that back checks it against the form (it is a record,
+not a second way to give the profile).
 
 ``name`` defaults to the file's stem. Unknown keys anywhere are errors (:class:`SceneError`) that
 list the valid ones; a wrong type or range names the key and the valid range; an unknown
@@ -129,7 +152,7 @@ def builtin_scenes() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-BUILTIN_SCENES: tuple[str, ...] = ("paper",)
+BUILTIN_SCENES: tuple[str, ...] = ("paper", "sequence")
 
 
 # ----------------------------------------------------------------------------- value checks
@@ -232,8 +255,18 @@ class LatticeSpec:
     stiffness : float or mapping
         Spring constant of every spring (> 0), or per family ``{"axial", "transverse",
         "diagonal"}`` (missing families 1.0).
-    profile : tuple of float or None
-        One factor > 0 per cell multiplying that cell's springs (a non-homogeneous rod).
+    profile : sequence of float, mapping or None
+        One factor > 0 per cell multiplying that cell's springs (a non-homogeneous rod), or a
+        ``{"random": [...], "seed": N}`` / ``{"gradient": [clamp, tip]}`` table (module
+        docstring). Stored resolved: a tuple of ``cells`` factors (None: homogeneous), the
+        profile the lattice is built with, also when it comes from ``sequence``.
+    sequence : str or None
+        One letter per cell (``cells`` letters), with ``types``; not with a ``profile`` form.
+    types : mapping of str to float, or None
+        The stiffness factor > 0 of each letter of ``sequence`` (one-character keys).
+    profile_form : mapping or None
+        The ``random`` / ``gradient`` table the profile was resolved from (set on
+        construction from a table ``profile``; None for a list, a sequence or no profile).
     """
 
     cells: int = 30
@@ -241,12 +274,28 @@ class LatticeSpec:
     spacing: float = 1.0
     stiffness: float | Mapping[str, float] = 1.0
     profile: tuple[float, ...] | None = None
+    sequence: str | None = None
+    types: Mapping[str, float] | None = None
+    profile_form: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         table: dict[str, Any] = {"cells": self.cells, "section": self.section,
                                  "spacing": self.spacing, "stiffness": self.stiffness}
-        if self.profile is not None:
+        # a form (table or sequence) beside a resolved profile, as dataclasses.replace and
+        # re-construction pass them: the resolved one is checked against the form
+        if self.profile_form is not None:
+            table["profile"] = self.profile_form
+            if self.profile is not None:
+                table["resolved_profile"] = self.profile
+        elif self.sequence is not None or self.types is not None:
+            if self.profile is not None:
+                table["resolved_profile"] = self.profile
+        elif self.profile is not None:
             table["profile"] = self.profile
+        if self.sequence is not None:
+            table["sequence"] = self.sequence
+        if self.types is not None:
+            table["types"] = self.types
         for name, value in _lattice_values(table).items():
             object.__setattr__(self, name, value)
 
@@ -255,8 +304,13 @@ class LatticeSpec:
         """L = cells * spacing (length units)."""
         return self.cells * self.spacing
 
+    @property
+    def cell_types(self) -> tuple[str, ...] | None:
+        """The letter of each cell, clamp first (``cells`` of them), or None without a sequence."""
+        return None if self.sequence is None else tuple(self.sequence)
+
     def build(self) -> Any:
-        """The :class:`rodlaw.lattice.Lattice` of this spec."""
+        """The :class:`rodlaw.lattice.Lattice` of this spec (with the resolved profile)."""
         from rodlaw.lattice import Lattice
 
         stiffness = dict(self.stiffness) if isinstance(self.stiffness, Mapping) else \
@@ -265,13 +319,22 @@ class LatticeSpec:
                                   stiffness=stiffness, profile=self.profile)
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``[lattice]`` table (TOML/JSON-ready)."""
+        """The ``[lattice]`` table (TOML/JSON-ready): the profile in the form given, and the
+        resolved factors as ``resolved_profile`` whenever there is a profile."""
         out: dict[str, Any] = {
             "cells": self.cells, "section": list(self.section), "spacing": self.spacing,
             "stiffness": (dict(self.stiffness) if isinstance(self.stiffness, Mapping)
                           else self.stiffness)}
-        if self.profile is not None:
+        if self.profile_form is not None:
+            out["profile"] = {k: (list(v) if isinstance(v, tuple) else v)
+                              for k, v in self.profile_form.items()}
+        elif self.sequence is not None:
+            out["sequence"] = self.sequence
+            out["types"] = dict(self.types or {})
+        elif self.profile is not None:
             out["profile"] = list(self.profile)
+        if self.profile is not None:
+            out["resolved_profile"] = list(self.profile)
         return out
 
 
@@ -564,7 +627,10 @@ class Scene:
 
 # ----------------------------------------------------------------------------- parsing
 _TOP = ("name", "lattice", "calibration", "validation", "measurement", "estimators")
-_LATTICE = ("cells", "section", "spacing", "stiffness", "profile")
+_LATTICE = ("cells", "section", "spacing", "stiffness", "profile", "sequence", "types",
+            "resolved_profile")
+#: Keys of a ``[lattice] profile`` table: ``{random = [...], seed = N}`` or ``{gradient = [a, b]}``.
+_PROFILE_TABLE = ("random", "seed", "gradient")
 _LOAD = ("force", "moment", "follower")
 _MEASUREMENT = ("noise", "seed", "frames", "stations")
 _ESTIMATORS = ("use", "odd", "clamp_cells", "output_error")
@@ -592,14 +658,7 @@ def _lattice_values(table: Mapping[str, Any]) -> dict[str, Any]:
     else:
         stiffness = _number(raw, "[lattice] stiffness (a number, or a table of "
                             f"{', '.join(_FAMILIES)})", minimum=0.0, strict=True)
-    prof = table.get("profile")
-    profile = None
-    if prof is not None:
-        if isinstance(prof, str | bytes) or not isinstance(prof, Sequence) or len(prof) != cells:
-            raise SceneError(f"[lattice] profile must be a list of {cells} factors > 0 (one per "
-                             f"cell), got {prof!r}")
-        profile = tuple(_number(v, "[lattice] profile (each factor)", minimum=0.0, strict=True)
-                        for v in prof)
+    profile, form, sequence, types = _profile_values(table, cells)
     _magnitude(spacing, "[lattice] spacing")
     _magnitude(cells * spacing, "[lattice] cells x spacing", " (the length L)")
     ks = list(stiffness.values()) if isinstance(stiffness, Mapping) else [stiffness]
@@ -610,8 +669,126 @@ def _lattice_values(table: Mapping[str, Any]) -> dict[str, Any]:
         _magnitude(k, key)
         for rest in (spacing, math.sqrt(2.0) * spacing):  # edges and face diagonals
             _magnitude(k * rest, key + " x spacing", " (the tension at 100% strain)")
-    return {"cells": cells, "section": section, "spacing": spacing,
-            "stiffness": stiffness, "profile": profile}
+    return {"cells": cells, "section": section, "spacing": spacing, "stiffness": stiffness,
+            "profile": profile, "sequence": sequence, "types": types, "profile_form": form}
+
+
+def _factors(value: Any, where: str, *, count: int | None = None, what: str = "") -> list[float]:
+    """A non-empty list of factors > 0 (exactly ``count`` of them when given)."""
+    need = (f"a list of {count} factors > 0{what}" if count is not None else
+            f"a non-empty list of factors > 0{what}")
+    if isinstance(value, str | bytes) or not isinstance(value, Sequence) or not value or (
+            count is not None and len(value) != count):
+        raise SceneError(f"{where} must be {need}, got {value!r}")
+    return [_number(v, f"{where} (each factor)", minimum=0.0, strict=True) for v in value]
+
+
+def _profile_values(table: Mapping[str, Any], cells: int) -> tuple[
+        tuple[float, ...] | None, Mapping[str, Any] | None, str | None,
+        Mapping[str, float] | None]:
+    """``[lattice] profile`` / ``sequence`` + ``types`` resolved: (per-cell factors, the
+    random/gradient table or None, the sequence or None, the types or None)."""
+    prof, seq, types_raw = table.get("profile"), table.get("sequence"), table.get("types")
+    if prof is not None and seq is not None:
+        raise SceneError("[lattice] profile and sequence are both given: give one (profile: a "
+                         "factor per cell, a {random = ...} or a {gradient = ...} table; "
+                         "sequence: a letter per cell, with types = {letter = factor})")
+    if prof is not None and types_raw is not None:
+        raise SceneError("[lattice] types belongs to sequence (the factor of each letter); with "
+                         "a profile, drop types")
+    form: Mapping[str, Any] | None = None
+    sequence: str | None = None
+    types: Mapping[str, float] | None = None
+    resolved: list[float] | None = None
+    source = "profile"
+    if isinstance(prof, Mapping):
+        form, resolved = _profile_table(prof, cells)
+    elif prof is not None:
+        resolved = _factors(prof, "[lattice] profile", count=cells,
+                            what=" (one per cell), or a {random = [...], seed = N} or "
+                                 "{gradient = [clamp, tip]} table")
+    elif seq is not None or types_raw is not None:
+        sequence, types, resolved = _sequence_values(seq, types_raw, cells)
+        source = "sequence and types"
+    recorded = table.get("resolved_profile")
+    if recorded is not None:
+        if resolved is None:
+            raise SceneError("[lattice] resolved_profile records the factors a profile or "
+                             "sequence resolves to; without one, give profile = [...] instead")
+        got = _factors(recorded, "[lattice] resolved_profile", count=cells,
+                       what=" (one per cell)")
+        bad = [i for i, (a, b) in enumerate(zip(got, resolved, strict=True))
+               if not math.isclose(a, b, rel_tol=1e-12)]
+        if bad:
+            raise SceneError(
+                f"[lattice] resolved_profile (in Python: LatticeSpec.profile given beside a "
+                f"sequence or a profile table) does not match the factors [lattice] {source} "
+                f"resolves to (cell {bad[0]}: {got[bad[0]]!r} recorded, {resolved[bad[0]]!r} "
+                f"resolved; {len(bad)} cell(s) differ): it is a record of the resolved profile, "
+                "drop it or make it match")
+    profile = None if resolved is None else tuple(resolved)
+    return profile, form, sequence, types
+
+
+def _profile_table(prof: Mapping[str, Any], cells: int
+                   ) -> tuple[Mapping[str, Any], list[float]]:
+    """A ``{random = [...], seed = N}`` or ``{gradient = [clamp, tip]}`` profile, resolved."""
+    _check_keys(prof, _PROFILE_TABLE, "lattice.profile")
+    if ("random" in prof) == ("gradient" in prof):
+        raise SceneError("[lattice] profile as a table must be {random = [a, b, ...], seed = N} "
+                         "(an i.i.d. choice per cell) or {gradient = [clamp, tip]} (linear from "
+                         f"the clamp cell to the tip cell), one of the two; got keys "
+                         f"{', '.join(map(repr, prof)) or 'none'}")
+    if "gradient" in prof:
+        if "seed" in prof:
+            raise SceneError("[lattice] profile.seed belongs to {random = [...], seed = N}; a "
+                             "gradient is not random: drop seed")
+        clamp, tip = _factors(prof["gradient"], "[lattice] profile.gradient", count=2,
+                              what=" [clamp, tip] (the clamp cell's and the tip cell's)")
+        # linear in the cell index (the cell midpoints), both ends exact
+        resolved = [clamp + (tip - clamp) * (i / (cells - 1)) for i in range(cells)]
+        resolved[0], resolved[-1] = clamp, tip
+        return MappingProxyType({"gradient": (clamp, tip)}), resolved
+    values = _factors(prof["random"], "[lattice] profile.random",
+                      what=" (the values each cell draws one of)")
+    seed = _integer(prof.get("seed", 0), "[lattice] profile.seed", 0)
+    import numpy as np  # here: reading a scene without a random profile imports no numpy
+
+    drawn = np.random.default_rng(seed).choice(np.asarray(values, dtype=float), cells)
+    return MappingProxyType({"random": tuple(values), "seed": seed}), [float(v) for v in drawn]
+
+
+def _sequence_values(seq: Any, types_raw: Any, cells: int
+                     ) -> tuple[str, Mapping[str, float], list[float]]:
+    """``sequence`` + ``types``: (the sequence, the types, the factor of each cell)."""
+    if seq is None:
+        raise SceneError("[lattice] types needs sequence = \"...\" (one letter per cell, whose "
+                         "factors types gives)")
+    if not isinstance(seq, str) or len(seq) != cells:
+        got = (f"{len(seq)} letters" if isinstance(seq, str) else repr(seq))
+        raise SceneError(f"[lattice] sequence must be a string of {cells} letters (one per "
+                         f"cell, [lattice] cells = {cells}), got {got}")
+    if types_raw is None:
+        raise SceneError("[lattice] sequence needs types = {A = 0.8, ...} (the stiffness factor "
+                         "> 0 of each letter)")
+    if not isinstance(types_raw, Mapping) or not types_raw:
+        raise SceneError(f"[lattice] types must be a table of letter = factor > 0 (e.g. {{A = "
+                         f"0.8, T = 0.8, G = 1.2, C = 1.2}}), got {types_raw!r}")
+    types: dict[str, float] = {}
+    for letter, value in types_raw.items():
+        if not isinstance(letter, str) or len(letter) != 1 or letter.isspace():
+            raise SceneError(f"[lattice] types keys must be single letters (one character, "
+                             f"as in the sequence), got {letter!r}")
+        types[letter] = _number(value, f"[lattice] types.{letter}", minimum=0.0, strict=True)
+    missing = sorted(set(seq) - set(types))
+    if missing:
+        at = [i for i, c in enumerate(seq) if c in missing]
+        raise SceneError(
+            f"[lattice] sequence has letter(s) {', '.join(map(repr, missing))} (cell(s) "
+            f"{', '.join(map(str, at[:10]))}{', ...' if len(at) > 10 else ''}) with no factor in "
+            f"[lattice] types (which has {', '.join(map(repr, types))}): add each to types as "
+            "letter = factor > 0")
+    return seq, MappingProxyType(types), [types[c] for c in seq]
 
 
 def _parse_loads(value: Any, kind: str) -> tuple[LoadSpec, ...]:
