@@ -80,7 +80,12 @@ def test_summary_and_baseline(quick: dict[str, Any]) -> None:
     for fam in FAMILIES:
         assert f"## {fam}" in text
     assert "Fastest point within each error budget" in text
-    assert "Fitted exponents" in text
+    scaling = [r for r in read_csv(quick["out"] / "bench.csv") if r["family"] == "scaling"]
+    if sum(r["status"] == "ok" for r in scaling) >= 2:
+        assert "Fitted exponents" in text
+    else:  # a loaded machine: sizes beyond the time budget are skipped, and say why
+        assert all(r["status"] == "ok" or "budget" in r["note"] for r in scaling), scaling
+        assert "of the budget" in text or "budget left" in text
     c = quick["doc"]["comparison"]
     assert default_baseline().is_file() and c is not None
     assert c["matched"] > 0 and c["worse"] == [], c["worse"]

@@ -50,17 +50,19 @@ def vector3(value: object, name: str, *, max_norm: float | None = None,
     ...
     ValueError: force must be 3 finite numbers (x, y, z), got (0, 1)
     """
-    bad = error(f"{name} must be 3 finite numbers (x, y, z), got {value!r}")
+    def bad() -> ValueError:  # the message (with the value's repr) only on failure
+        return error(f"{name} must be 3 finite numbers (x, y, z), got {value!r}")
+
     if isinstance(value, str | bytes) or (
             isinstance(value, Sequence) and any(isinstance(v, bool | str | bytes)
                                                 for v in value)):
-        raise bad
+        raise bad()
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise bad from None
+        raise bad() from None
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise bad
+        raise bad()
     if max_norm is not None:
         size = math.hypot(*arr.tolist())
         if not size <= max_norm:
