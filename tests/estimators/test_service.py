@@ -14,6 +14,7 @@ from rodlaw.estimators import (
     DEFAULT_CANDIDATES,
     DEFAULT_ODD,
     DEFAULT_RULE,
+    FIELD_CANDIDATES,
     RULES,
     FitReport,
     available,
@@ -42,7 +43,8 @@ def test_defaults_are_the_built_ins_odd_and_a_named_rule() -> None:
     assert DEFAULT_ODD is True
     assert RULES.get(DEFAULT_RULE)
     built_in = {i.name for i in available() if i.source == "built-in"}
-    assert set(DEFAULT_CANDIDATES) == built_in
+    assert set(DEFAULT_CANDIDATES) | set(FIELD_CANDIDATES) == built_in
+    assert not set(DEFAULT_CANDIDATES) & set(FIELD_CANDIDATES)
 
 
 @pytest.mark.parametrize("name", DEFAULT_CANDIDATES)

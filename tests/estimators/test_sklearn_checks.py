@@ -27,7 +27,9 @@ _EXPECTED = {
 
 
 def _expected_failed_checks(estimator: object) -> dict[str, str]:
-    return _EXPECTED
+    # the (kappa, s) estimators name the generic checks that cannot apply to them (X of other
+    # widths, negative arc lengths, moments without a positive stiffness), each with its reason
+    return {**_EXPECTED, **getattr(estimator, "sklearn_not_applicable", {})}
 
 
 BUILT_IN = [create(info.name) for info in available() if info.source == "built-in"]

@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DEFAULT_CANDIDATES", "DEFAULT_ODD", "DEFAULT_RULE", "KINK_MIN_SPAN",
+__all__ = ["DEFAULT_CANDIDATES", "DEFAULT_ODD", "DEFAULT_RULE", "FIELD_CANDIDATES",
+           "KINK_MIN_SPAN",
            "KINK_MOMENT_TOL", "MIN_RELATIVE_STIFFNESS", "RULES", "FitReport", "fit_named",
            "law_check", "select", "stiffness_at_zero"]
 
@@ -33,6 +34,9 @@ __all__ = ["DEFAULT_CANDIDATES", "DEFAULT_ODD", "DEFAULT_RULE", "KINK_MIN_SPAN",
 DEFAULT_ODD = True
 #: The candidates of an automatic choice, in order (the built-in estimators).
 DEFAULT_CANDIDATES = ("sinusoidal", "polynomial", "spline", "ridge")
+#: The built-in estimators of laws that vary along s, psi(kappa, s) (X = (kappa, s)); not in
+#: :data:`DEFAULT_CANDIDATES` until the study selects by predicted shape (issue 15).
+FIELD_CANDIDATES = ("stiffness-field", "typed", "tensor")
 #: Selection rules: name -> the words written as ``selected.by``.
 RULES = {
     "smallest-cv": "smallest cross-validation error of its chosen basis (calibration data "
@@ -118,8 +122,12 @@ def stiffness_at_zero(est: Any) -> float:
     """``dQ/dkappa`` at ``kappa = 0`` of a fitted estimator or a law.
 
     A law's ``stiffness``; an estimator's ``derivative`` where it has one, else a central
-    difference of its ``predict`` over ``1e-6`` of its fitted range.
+    difference of its ``predict`` over ``1e-6`` of its fitted range. An estimator of a law that
+    varies along s (with ``stiffness_profile_``) gives its own ``stiffness_at_zero()``: the
+    median of the per-cell EI over the identified cells.
     """
+    if hasattr(est, "stiffness_profile_") and callable(getattr(est, "stiffness_at_zero", None)):
+        return float(est.stiffness_at_zero())
     zero = np.zeros(1)
     if callable(getattr(est, "stiffness", None)) and not hasattr(est, "predict"):
         return float(np.asarray(est.stiffness(zero), dtype=float).reshape(-1)[0])
@@ -199,6 +207,8 @@ def fit_named(name: str, samples: Any, *, odd: bool = DEFAULT_ODD, **options: An
     params = _factory_options(name, odd, options)
     est = create(name, **params)
     X, y, w, groups, s = from_samples(samples)
+    if tuple(getattr(est, "columns", ())) == ("kappa", "s"):  # a law that varies along s
+        X = np.column_stack([X, s])
     est.fit(X, y, sample_weight=w, groups=groups, s=s)
     res = np.asarray(est.predict(X), dtype=float) - y
     mean, se = _cv_of(est)
@@ -219,7 +229,8 @@ def fit_named(name: str, samples: Any, *, odd: bool = DEFAULT_ODD, **options: An
 def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, label: str = ""
               ) -> tuple[list[str], dict[str, Any]]:
     """Whether a fitted law may be selected: a positive stiffness at zero, and monotone on its
-    fitted range unless the samples show its maximum (a kink).
+    fitted range unless the samples show its maximum (a kink). A law along s (``homogeneous``
+    False) needs a positive stiffness on the fitted range of every interval's law.
 
     Parameters
     ----------
@@ -247,6 +258,10 @@ def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, lab
     if not (math.isfinite(ei0) and ei0 > 0):
         excluded.append(f"its stiffness at zero curvature{label} is EI(0) = {ei0:.4g} <= 0 "
                         "(a law must resist bending: moment and curvature of one sign)")
+    if getattr(law, "homogeneous", True) is False:  # a law along s: each cell's law
+        why = _field_law_check(law, label)
+        return excluded + why, {"monotone": not why, "not_monotone_at": None,
+                                "kink_in_data": None}
     lo, hi = law.domain
     k = np.linspace(lo, hi, 1025)
     q, dq = (np.asarray(law.moment(k), dtype=float), np.asarray(law.stiffness(k), float))
@@ -272,6 +287,23 @@ def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, lab
                 "calibration load reached that maximum of the law (the samples do not "
                 "show a kink there)")
     return excluded, entry
+
+
+def _field_law_check(law: Any, label: str) -> list[str]:
+    """Why a law along s (``pieces()``: a homogeneous law and factor > 0 per interval) may not
+    be selected: a piece whose stiffness is not positive on its law's fitted range (``domain``;
+    at zero curvature when it has none)."""
+    bad: list[int] = []
+    for i, piece in enumerate(law.pieces()):
+        lo, hi = getattr(piece.law, "domain", (0.0, 0.0))
+        k = np.linspace(lo, hi, 257) if hi > lo else np.zeros(1)
+        dq = np.asarray(piece.law.stiffness(k), dtype=float)
+        if not np.all(dq > 0):
+            bad.append(i)
+    if not bad:
+        return []
+    return [f"its stiffness{label} is not positive on the fitted range in interval(s) "
+            f"{bad[:8]} of the field (a law must resist bending in every cell)"]
 
 
 def _runs(k: np.ndarray, bad: np.ndarray) -> list[list[float]]:

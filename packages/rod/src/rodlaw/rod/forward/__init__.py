@@ -11,6 +11,7 @@ from .collocation import CollocationError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
 from .planar import PlanarSolution, ShootingError, solve_planar
 from .rod import Rod, RodSolution, planar_model, solve_forward
+from .sensitivity import SensitivitySolution, planar_sensitivity
 from .spatial import SpatialSolution, solve_spatial
 
 __all__ = [
@@ -18,11 +19,13 @@ __all__ = [
     "PlanarSolution",
     "Rod",
     "RodSolution",
+    "SensitivitySolution",
     "ShootingError",
     "SpatialSolution",
     "elastica_shape",
     "elastica_tip",
     "planar_model",
+    "planar_sensitivity",
     "solve_collocation",
     "solve_forward",
     "solve_planar",

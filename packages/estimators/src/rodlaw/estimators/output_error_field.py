@@ -1,0 +1,491 @@
+"""Output-error estimation of a per-cell stiffness field EI(s) through the forward solver.
+
+The per-cell stiffnesses ``EI_i`` (``n_cells`` equal cells on ``[0, L]``, linear law in each)
+are fitted to the measured centerlines of all calibration loads at once by Levenberg-Marquardt
+(Gauss-Newton with an adaptive damping, Nielsen's update) on
+
+    Phi(p) = sum_loads sum_j |r_rod(s_j; p) - points_j|^2 / L^2 + lambda |D2 p|^2,
+
+with ``p = log EI`` (positive stiffnesses) and ``D2`` the second difference over the cells
+(a roughness, Tikhonov, penalty that leaves a uniform and a linear log EI free). The
+Jacobian of the centerlines is exact: :func:`rodlaw.rod.planar_sensitivity` (the implicit-
+function derivative of the collocated forward solution, no finite differences). The start
+is the homogeneous fit (the same Levenberg-Marquardt restricted to a uniform log EI, from the
+linear tip-deflection estimate).
+
+The penalty weight
+------------------
+``penalty="auto"``: with three or more loads, **leave-one-load-out shape error** over a grid
+of weights (``lambda_ref * 10**k``, ``lambda_ref = trace(J^T J) / trace(D2^T D2)`` at the
+start, ``k`` in ``-6..0``): for each weight, each load is held out, the field is fitted on the
+others (``loo_steps`` Gauss-Newton steps from the full-data fit at that weight, default two, or
+to convergence) and the held-out centerline predicted by the forward solver; the score is the
+mean of the held-out RMS (of ``|r - points| / L``) and the largest weight whose score is
+within one standard error of the best is chosen (the one-standard-error rule, toward the
+smoother field). With one or two loads, **generalized cross-validation**
+``GCV = N |r|^2 / (N - tr H)^2`` (``H`` the hat matrix of the linearized penalized problem,
+``N`` the residual coordinates at s > 0), its minimum.
+A number is used as given.
+
+The band
+--------
+The Gauss-Newton covariance of ``log EI``: ``sigma^2 (J^T J + lambda D2^T D2)^{-1}`` with the
+residual variance ``sigma^2 = |r|^2 / (N - tr H)``; the band is ``EI exp(-+2 sd)`` (about
+95 %). Directions of tiny singular value of ``J`` (below ``rcond`` times the largest) are not
+identified by the centerlines; the cells that lie mostly (> 50 % of their weight) in them are
+listed in ``unidentified``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rodlaw.rod import (
+    CollocationError,
+    LinearLaw,
+    PiecewiseLaw,
+    Rod,
+    SensitivitySolution,
+    planar_sensitivity,
+    vector3,
+)
+
+__all__ = ["FieldOutputErrorFit", "OutputErrorConvergenceError", "fit_output_error_field"]
+
+log = logging.getLogger("rodlaw.estimators")
+
+_MIN_STATIONS = 5
+_GRID = tuple(range(-6, 1))  # decades of lambda_ref of the automatic penalty grid
+_MAX_DAMPING = 1e12
+_START_XTOL = 1e-5  # the homogeneous start's step tolerance (log EI)
+_FTOL = 1e-8  # converged when Phi decreases by less than this fraction
+
+
+class OutputErrorConvergenceError(RuntimeError):
+    """The Levenberg-Marquardt iteration of :func:`fit_output_error_field` did not converge."""
+
+
+@dataclass
+class FieldOutputErrorFit:
+    """The result of :func:`fit_output_error_field`.
+
+    Attributes
+    ----------
+    edges : ndarray of shape (m + 1,)
+        Cell edges (length units), equal cells on [0, L].
+    stiffness : ndarray of shape (m,)
+        Fitted EI per cell (force x length^2).
+    band : ndarray of shape (m, 2)
+        (low, high) of each EI: ``EI exp(-+2 sd(log EI))`` from the Gauss-Newton covariance
+        (see the module notes).
+    log_sd : ndarray of shape (m,)
+        Standard deviation of each log EI.
+    penalty : float
+        The roughness weight lambda used.
+    penalty_rule : str
+        ``"leave-one-load-out"``, ``"gcv"`` or ``"given"``.
+    penalty_scores : list of (float, float, float)
+        ``(lambda, score, standard error)`` per candidate (empty for ``"given"``): the mean
+        held-out centerline RMS (/L) for leave-one-load-out, the GCV value for GCV (its
+        standard error NaN).
+    penalty_reason : str
+        Why this weight was chosen.
+    iterations : int
+        Levenberg-Marquardt iterations of the final fit.
+    centerline_rms : ndarray of shape (n_loads,)
+        RMS over the stations of each load of ``|r_rod(s_j) - points_j| / L``.
+    condition_number : float
+        Of the centerline Jacobian d r / d log EI (all loads stacked; inf if rank deficient).
+    singular_values : ndarray of shape (m,)
+        Of that Jacobian (length units / L: the residual scale), descending.
+    unidentified : tuple of int
+        Cells mostly in the directions of singular value below ``rcond`` times the largest.
+    residual_variance : float
+        sigma^2 of the residual coordinates (dimensionless, / L^2).
+    effective_parameters : float
+        tr H, the effective number of parameters of the penalized fit.
+    homogeneous_stiffness : float
+        The uniform EI of the starting homogeneous fit.
+    seconds : float
+        Wall time (s), penalty selection included.
+    """
+
+    edges: np.ndarray
+    stiffness: np.ndarray
+    band: np.ndarray
+    log_sd: np.ndarray
+    penalty: float
+    penalty_rule: str
+    penalty_scores: list[tuple[float, float, float]]
+    penalty_reason: str
+    iterations: int
+    centerline_rms: np.ndarray
+    condition_number: float
+    singular_values: np.ndarray
+    unidentified: tuple[int, ...]
+    residual_variance: float
+    effective_parameters: float
+    homogeneous_stiffness: float
+    seconds: float
+
+    def to_law(self) -> PiecewiseLaw:
+        """The fitted field as a :class:`rodlaw.rod.PiecewiseLaw` of linear laws."""
+        return PiecewiseLaw.linear(self.edges, self.stiffness)
+
+
+@dataclass(frozen=True)
+class _Load:
+    s: np.ndarray
+    points: np.ndarray
+    force: np.ndarray
+    moment: np.ndarray
+
+
+def _check(shapes: Any, loads: Any, length: float) -> list[_Load]:
+    shapes, loads = list(shapes), list(loads)
+    if not shapes:
+        raise ValueError("shapes must hold at least one (s, points) pair, got none")
+    if len(shapes) != len(loads):
+        raise ValueError(f"shapes and loads must pair up: {len(shapes)} shapes but "
+                         f"{len(loads)} loads (one (force, moment) per shape)")
+    out = []
+    for i, (shape, load) in enumerate(zip(shapes, loads, strict=True)):
+        try:
+            s_raw, p_raw = shape
+            f_raw, m_raw = load
+        except (TypeError, ValueError):
+            raise ValueError(f"shapes[{i}] must be (s, points) and loads[{i}] (force, moment)"
+                             ) from None
+        s, p = np.asarray(s_raw, dtype=float), np.asarray(p_raw, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3 or s.shape != (p.shape[0],):
+            raise ValueError(f"shapes[{i}]: s must have shape (n,) and points (n, 3), got "
+                             f"{s.shape} and {p.shape}")
+        if p.shape[0] < _MIN_STATIONS:
+            raise ValueError(f"shapes[{i}]: at least {_MIN_STATIONS} stations are needed, got "
+                             f"{p.shape[0]}")
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(p))):
+            raise ValueError(f"shapes[{i}]: s and points must be finite (no NaN or infinity)")
+        if np.any(np.diff(s) <= 0) or abs(s[0]) > 1e-12 * length or \
+                s[-1] > (1 + 1e-12) * length:
+            raise ValueError(f"shapes[{i}]: s must start at 0 (the clamp), increase strictly "
+                             f"and end at most at length = {length:g}")
+        f, m = vector3(f_raw, f"loads[{i}] force"), vector3(m_raw, f"loads[{i}] moment")
+        if f[2] != 0 or m[0] != 0 or m[1] != 0:
+            raise ValueError(f"loads[{i}]: fit_output_error_field supports planar loads in the "
+                             f"x-y plane (force (Fx, Fy, 0), moment (0, 0, Mz)), got force "
+                             f"{f.tolist()} and moment {m.tolist()}")
+        out.append(_Load(np.clip(s - s[0], 0.0, length), p - p[0], f, m))
+    return out
+
+
+def _second_difference(m: int) -> np.ndarray:
+    if m < 3:
+        return np.zeros((0, m))
+    d = np.zeros((m - 2, m))
+    i = np.arange(m - 2)
+    d[i, i], d[i, i + 1], d[i, i + 2] = 1.0, -2.0, 1.0
+    return d
+
+
+class _Model:
+    """Residuals and exact Jacobians of the loads at log EI, with warm starts per load."""
+
+    def __init__(self, data: list[_Load], edges: np.ndarray, length: float, tol: float) -> None:
+        self.data, self.edges, self.L, self.tol = data, edges, length, tol
+        self.states: list[SensitivitySolution | None] = [None] * len(data)
+        self.nodes: int | None = None
+
+    def evaluate(self, p: np.ndarray, which: Sequence[int], adaptive: bool = False
+                 ) -> tuple[list[np.ndarray], list[np.ndarray], list[SensitivitySolution]]:
+        law = PiecewiseLaw.linear(self.edges, np.exp(p))
+        rod = Rod(self.L, (law, law), LinearLaw(1.0))
+        res, jac, sols = [], [], []
+        for k in which:
+            d = self.data[k]
+            nodes = None if (adaptive or self.nodes is None) else self.nodes
+            sol, j = planar_sensitivity(rod, d.force, d.moment, d.s, tol=self.tol, nodes=nodes,
+                                        initial=self.states[k])
+            res.append(((sol.positions - d.points) / self.L).ravel())
+            jac.append(j.reshape(-1, p.size) / self.L)
+            sols.append(sol)
+        return res, jac, sols
+
+    def commit(self, which: Sequence[int], sols: list[SensitivitySolution]) -> None:
+        for k, sol in zip(which, sols, strict=True):
+            self.states[k] = sol
+            if self.nodes is None or sol.nodes > self.nodes:
+                self.nodes = sol.nodes
+
+
+def _lm(model: _Model, which: Sequence[int], p0: np.ndarray, lam: float, dtd: np.ndarray,
+        max_iter: int, xtol: float, basis: np.ndarray | None = None
+        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Levenberg-Marquardt on Phi; ``basis`` (m, k) restricts p = basis @ c (the start's
+    uniform fit). Returns p, the stacked residual, the stacked Jacobian and iterations."""
+    def stacked(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+        r, j, sols = model.evaluate(p, which)
+        return np.concatenate(r), np.vstack(j), sols
+
+    b = np.eye(p0.size) if basis is None else basis
+    c = np.linalg.lstsq(b, p0, rcond=None)[0]
+    p = b @ c
+    r, jf, sols = stacked(p)
+    model.commit(which, sols)
+    pen = b.T @ dtd @ b
+    phi = float(r @ r + lam * (p @ dtd @ p))
+    mu, nu = 1e-4, 2.0  # damping and its growth on a rejected step (Nielsen's update)
+    for it in range(1, max_iter + 1):
+        j = jf @ b
+        a = j.T @ j + lam * pen
+        g = j.T @ r + lam * (b.T @ (dtd @ p))
+        scale = np.maximum(np.diag(a), 1e-300 + 1e-12 * float(np.max(np.diag(a))))
+        while True:
+            step = np.linalg.solve(a + mu * np.diag(scale), -g)
+            predicted = -float(2 * step @ g + step @ a @ step)  # model decrease of Phi
+            trial = p + b @ step
+            try:
+                rt, jt, st = stacked(trial)
+                phit = float(rt @ rt + lam * (trial @ dtd @ trial))
+            except (CollocationError, ValueError, ArithmeticError) as exc:
+                log.debug("field output error: forward solve failed at a trial step (%s)", exc)
+                phit = math.inf
+            if phit < phi:
+                break
+            if predicted <= 1e-13 * phi + 1e-32:  # at the round-off floor of Phi: converged
+                return p, r, jf, it
+            mu *= nu
+            nu *= 2.0
+            if mu > _MAX_DAMPING:
+                raise OutputErrorConvergenceError(
+                    f"fit_output_error_field: Levenberg-Marquardt made no progress (damping "
+                    f"{mu:.3g}, Phi = {phi:.6g}) after {it} iterations: the forward solves fail "
+                    "near the start; give a closer start_stiffness or check the loads")
+        model.commit(which, st)
+        decrease = phi - phit
+        p, r, jf, phi = trial, rt, jt, phit
+        rho = decrease / max(predicted, 1e-300)  # gain ratio
+        mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-15)
+        nu = 2.0
+        if float(np.max(np.abs(b @ step))) <= xtol or decrease <= _FTOL * (phi + decrease):
+            return p, r, jf, it
+    raise OutputErrorConvergenceError(
+        f"fit_output_error_field: Levenberg-Marquardt did not converge in max_iter = {max_iter} "
+        f"iterations (Phi = {phi:.6g}, last step {float(np.max(np.abs(b @ step))):.3g} in log "
+        f"EI, xtol = {xtol:g}): raise max_iter or the penalty")
+
+
+def _refit_steps(model: _Model, rest: list[int], fit: tuple, offsets: np.ndarray, lam: float,
+                 dtd: np.ndarray, steps: int) -> np.ndarray:
+    """``steps`` Gauss-Newton steps of the fit on the loads ``rest`` from the full-data fit
+    ``fit`` (its stacked residual and Jacobian give the first step without a solve)."""
+    p, r_all, j_all = fit[0], fit[1], fit[2]
+    rows = np.concatenate([np.arange(offsets[k], offsets[k + 1]) for k in rest])
+    r, j = r_all[rows], j_all[rows]
+    for i in range(steps):
+        if i:
+            res, jac, sols = model.evaluate(p, rest)
+            model.commit(rest, sols)
+            r, j = np.concatenate(res), np.vstack(jac)
+        a = j.T @ j + lam * dtd
+        g = j.T @ r + lam * (dtd @ p)
+        p = p + np.linalg.lstsq(a, -g, rcond=1e-14)[0]
+    return p
+
+
+def _tip_start(data: list[_Load], length: float) -> float:
+    """EI from the linear (small-deflection) transverse deflection at the last station."""
+    num = den = 0.0
+    for d in data:
+        s = d.s[-1]
+        b = d.force[1] * (length * s**2 / 2 - s**3 / 6) + d.moment[2] * s**2 / 2
+        num += b * d.points[-1, 1]
+        den += d.points[-1, 1] ** 2
+    if not (den > 0 and num > 0):
+        raise ValueError("cannot start from the tip deflection (no transverse deflection in the "
+                         "direction of the loads); give start_stiffness=")
+    return num / den
+
+
+def _hat_trace(j: np.ndarray, lam: float, dtd: np.ndarray) -> tuple[float, np.ndarray]:
+    a = j.T @ j + lam * dtd
+    ainv = np.linalg.pinv(a, rcond=1e-14)
+    return float(np.trace(ainv @ (j.T @ j))), ainv
+
+
+def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cells: int,
+                           length: float, penalty: float | str = "auto",
+                           penalties: Sequence[float] | None = None, rcond: float = 1e-3,
+                           max_iter: int = 100, xtol: float = 1e-8, tol: float = 1e-11,
+                           start_stiffness: float | None = None,
+                           loo_steps: int | None = 2) -> FieldOutputErrorFit:
+    """Fit per-cell stiffnesses EI_i to the centerlines of all loads through the forward solver.
+
+    Parameters
+    ----------
+    shapes : sequence of (s, points)
+        Measured centerlines: arc length ``s`` of shape (n,) from 0 (the clamp, length units)
+        to at most ``length``, and ``points`` of shape (n, 3), n >= 5, clamp first with
+        tangent +x (shifted so that ``points[0]`` is the origin).
+    loads : sequence of (force, moment)
+        Dead tip wrench of each shape, in the x-y plane: force (Fx, Fy, 0), moment (0, 0, Mz).
+    n_cells : int >= 1
+        Number of equal cells (one EI each).
+    length : float > 0
+        Rod length L (length units).
+    penalty : "auto" or float >= 0
+        Roughness weight lambda (dimensionless, like the residuals / L), or ``"auto"``:
+        leave-one-load-out with >= 3 loads, GCV otherwise (module notes).
+    penalties : sequence of float >= 0, optional
+        Candidate weights for ``"auto"`` (default ``lambda_ref * 10**k``, k = -6..0).
+    rcond : float in (0, 1), default 1e-3
+        Relative singular value below which a direction of the Jacobian is not identified.
+    max_iter : int >= 1, default 100
+        Largest Levenberg-Marquardt iterations per fit.
+    xtol : float > 0, default 1e-8
+        Converged when the largest step in log EI is below it (or Phi stops decreasing at its
+        round-off floor).
+    tol : float, default 1e-11
+        Forward solver tolerance (:func:`rodlaw.rod.planar_sensitivity`).
+    start_stiffness : float > 0, optional
+        Start of the homogeneous fit; default the linear tip-deflection estimate.
+    loo_steps : int >= 1 or None, default 2
+        Gauss-Newton steps of each leave-one-load-out refit, from the full-data fit at the
+        same weight (the held-out centerline is then predicted by an exact forward solve);
+        None refits to convergence (Levenberg-Marquardt, slower). Measured on 30 cells and
+        three loads with noise: two steps give the converged refits' scores to 2 digits.
+
+    Returns
+    -------
+    FieldOutputErrorFit
+
+    Raises
+    ------
+    ValueError
+        Bad shapes or loads (3-D loads included), bad parameters.
+    OutputErrorConvergenceError
+        A fit did not converge (never an unconverged result).
+    """
+    t0 = time.perf_counter()
+    if not (isinstance(n_cells, int | np.integer) and not isinstance(n_cells, bool)
+            and n_cells >= 1):
+        raise ValueError(f"n_cells must be an int >= 1, got {n_cells!r}")
+    if not (isinstance(length, int | float) and math.isfinite(length) and length > 0):
+        raise ValueError(f"length must be a finite number > 0, got {length!r}")
+    if not (isinstance(max_iter, int | np.integer) and max_iter >= 1):
+        raise ValueError(f"max_iter must be an int >= 1, got {max_iter!r}")
+    if not (0 < rcond < 1):
+        raise ValueError(f"rcond must be in (0, 1), got {rcond!r}")
+    if not (xtol > 0):
+        raise ValueError(f"xtol must be > 0, got {xtol!r}")
+    if isinstance(penalty, str):
+        if penalty != "auto":
+            raise ValueError(f"penalty must be 'auto' or a number >= 0, got {penalty!r}")
+    elif not (math.isfinite(float(penalty)) and float(penalty) >= 0):
+        raise ValueError(f"penalty must be 'auto' or a finite number >= 0, got {penalty!r}")
+    if loo_steps is not None and not (isinstance(loo_steps, int | np.integer)
+                                      and loo_steps >= 1):
+        raise ValueError(f"loo_steps must be an int >= 1 or None, got {loo_steps!r}")
+    L = float(length)
+    m = int(n_cells)
+    data = _check(shapes, loads, L)
+    nl = len(data)
+    edges = np.linspace(0.0, L, m + 1)
+    d2 = _second_difference(m)
+    dtd = d2.T @ d2
+    model = _Model(data, edges, L, tol)
+    everything = list(range(nl))
+    ei0 = _tip_start(data, L) if start_stiffness is None else float(start_stiffness)
+    if not (math.isfinite(ei0) and ei0 > 0):
+        raise ValueError(f"start_stiffness must be a finite number > 0, got {start_stiffness!r}")
+    # the homogeneous fit: a uniform log EI
+    ones = np.ones((m, 1))
+    p_h, _, j_h, _ = _lm(model, everything, np.full(m, math.log(ei0)), 0.0, dtd, max_iter,
+                         max(xtol, _START_XTOL), basis=ones)
+    ei_h = float(math.exp(p_h[0]))
+    n_res = sum(3 * int(np.count_nonzero(d.s > 0)) for d in data)
+    scores: list[tuple[float, float, float]] = []
+    fits: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, int]] = {}
+    if isinstance(penalty, str):
+        if penalties is None:
+            ref = float(np.trace(j_h.T @ j_h)) / max(float(np.trace(dtd)), 1e-300)
+            grid = [ref * 10.0**k for k in _GRID]
+        else:
+            grid = [float(v) for v in penalties]
+            if not grid or any(not (math.isfinite(v) and v >= 0) for v in grid):
+                raise ValueError(f"penalties must be finite numbers >= 0, got {penalties!r}")
+        grid = sorted(set(grid), reverse=True)  # each fit from the homogeneous one
+        offsets = np.cumsum([0] + [3 * d.s.size for d in data])
+        p = p_h
+        for lam in grid:
+            fit = _lm(model, everything, p, lam, dtd, max_iter, xtol)
+            fits[lam] = fit
+            if nl >= 3:
+                held = []
+                for h in everything:
+                    rest = [k for k in everything if k != h]
+                    if loo_steps is None:
+                        p_h_out = _lm(model, rest, p, lam, dtd, max_iter, xtol)[0]
+                    else:
+                        p_h_out = _refit_steps(model, rest, fit, offsets, lam, dtd, loo_steps)
+                    r, _, sols = model.evaluate(p_h_out, [h])
+                    model.commit([h], sols)
+                    n_h = int(np.count_nonzero(data[h].s > 0))
+                    held.append(float(np.sqrt(r[0] @ r[0] / max(n_h, 1))))
+                scores.append((lam, float(np.mean(held)),
+                               float(np.std(held, ddof=1) / math.sqrt(nl))))
+            else:
+                tr, _ = _hat_trace(fit[2], lam, dtd)
+                rr = float(fit[1] @ fit[1])
+                scores.append((lam, n_res * rr / max(n_res - tr, 1e-300) ** 2, math.nan))
+        best = min(range(len(scores)), key=lambda i: scores[i][1])
+        if nl >= 3:
+            rule = "leave-one-load-out"
+            limit = scores[best][1] + scores[best][2]
+            chosen = max((i for i in range(len(scores)) if scores[i][1] <= limit),
+                         key=lambda i: scores[i][0])
+            reason = (f"the largest weight whose mean held-out centerline RMS "
+                      f"({scores[chosen][1]:.3g} L) is within one standard error of the best "
+                      f"({scores[best][1]:.3g} + {scores[best][2]:.3g} L at lambda = "
+                      f"{scores[best][0]:.3g}), over {len(scores)} candidates")
+        else:
+            rule, chosen = "gcv", best
+            reason = (f"the minimum of generalized cross-validation ({nl} load(s): fewer than 3 "
+                      f"for leave-one-load-out) over {len(scores)} candidates")
+        lam = scores[chosen][0]
+        p, r, j, iters = fits[lam]
+    else:
+        lam, rule = float(penalty), "given"
+        reason = "given"
+        p, r, j, iters = _lm(model, everything, p_h, lam, dtd, max_iter, xtol)
+    # the final state at the adaptive resolution (the fixed-resolution fit checked)
+    res, jacs, sols = model.evaluate(p, everything, adaptive=True)
+    r, j = np.concatenate(res), np.vstack(jacs)
+    rms = np.array([float(np.sqrt(v @ v / max(int(np.count_nonzero(d.s > 0)), 1)))
+                    for v, d in zip(res, data, strict=True)])
+    tr, ainv = _hat_trace(j, lam, dtd)
+    sigma2 = float(r @ r) / max(n_res - tr, 1.0)
+    sd = np.sqrt(np.maximum(np.diag(ainv), 0.0) * sigma2)
+    ei = np.exp(p)
+    sv, vt = np.linalg.svd(j, full_matrices=False)[1:]
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    small = sv < rcond * sv[0]
+    weight = np.sum(vt[small] ** 2, axis=0) if small.any() else np.zeros(m)
+    unidentified = tuple(int(i) for i in np.flatnonzero(weight > 0.5))
+    out = FieldOutputErrorFit(
+        edges=edges, stiffness=ei, band=np.stack([ei * np.exp(-2 * sd), ei * np.exp(2 * sd)],
+                                                 axis=1),
+        log_sd=sd, penalty=float(lam), penalty_rule=rule, penalty_scores=scores,
+        penalty_reason=reason, iterations=int(iters), centerline_rms=rms,
+        condition_number=cond, singular_values=sv, unidentified=unidentified,
+        residual_variance=sigma2, effective_parameters=tr, homogeneous_stiffness=ei_h,
+        seconds=time.perf_counter() - t0)
+    log.info("fit_output_error_field: %d cells, %d loads, lambda %.3g (%s), RMS %s, cond %.3g",
+             m, nl, lam, rule, np.array2string(rms, precision=3), cond)
+    return out
