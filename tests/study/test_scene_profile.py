@@ -195,7 +195,9 @@ def test_builtin_sequence_scene() -> None:
     assert scene.validation[0] == paper.validation[0]  # the paper's case 2
     # one validation load beyond the calibrated range: a tip shear 40% past the calibration's
     assert scene.validation[1].force[1] == pytest.approx(1.4 * scene.calibration[0].force[1])
-    assert scene.measurement.noise == 0.0 and scene.estimators == paper.estimators
+    assert scene.measurement.noise == 0.0
+    # the paper's homogeneous candidates and the laws along s that this scene exists for
+    assert scene.estimators == (*paper.estimators, "stiffness-field", "typed", "tensor")
     assert scene.planar and scene.plane == "xy"
     # the lattice is built with the profile: each spring scaled by its cell's factor
     built, uniform = lat.build(), LatticeSpec(cells=30).build()

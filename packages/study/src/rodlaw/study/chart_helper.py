@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ChartWorker", "TabulatedFit", "centerline_jobs", "draw", "law_job", "serve",
-           "tabulate"]
+__all__ = ["ChartWorker", "TabulatedFit", "centerline_jobs", "draw", "law_job", "profile_job",
+           "serve", "tabulate"]
 
 log = logging.getLogger("rodlaw.study")
 
@@ -96,16 +96,19 @@ def tabulate(est: Any, lo: float, hi: float) -> TabulatedFit:
 
 
 def draw(jobs: Sequence[tuple[str, dict[str, Any]]], *, clear: bool = True) -> list[str]:
-    """Draw chart jobs ``("law" | "centerline", kwargs of law_chart / centerline_chart)``.
+    """Draw chart jobs ``("law" | "centerline" | "profile", kwargs of law_chart /
+    centerline_chart / stiffness_profile_chart)``.
 
     ``clear`` frees each figure at once (the helper process, which exits after its few charts,
     skips it: 0.02 s a chart).
     """
-    from rodlaw.viz import centerline_chart, law_chart
+    from rodlaw.viz import centerline_chart, law_chart, stiffness_profile_chart
 
+    charts = {"law": law_chart, "centerline": centerline_chart,
+              "profile": stiffness_profile_chart}
     written = []
     for kind, kwargs in jobs:
-        fn = law_chart if kind == "law" else centerline_chart
+        fn = charts[kind]
         fig = fn(**kwargs)
         if clear:
             with contextlib.suppress(Exception):
@@ -263,9 +266,12 @@ def law_job(cal: Any, fits: Any, tmp: Path) -> tuple[str, dict[str, Any]]:
     samples = {f"calibration {i + 1}": (np.asarray(inv.axes[primary].kappa, dtype=float),
                                          np.asarray(inv.axes[primary].moment, dtype=float))
                for i, inv in enumerate(cal.inverses) if primary in inv.axes}
-    ests = {name: by_axis[primary] for name, by_axis in fits.estimators.items()}
+    # a law along s (X = (kappa, s)) has no single curve: the stiffness-profile chart shows it
+    ests = {name: by_axis[primary] for name, by_axis in fits.estimators.items()
+            if tuple(getattr(by_axis[primary], "columns", ())) != ("kappa", "s")}
     ks = np.concatenate([k for k, _ in samples.values()])
-    doms = np.array([np.ravel(e.domain_)[:2] for e in ests.values()], dtype=float)
+    doms = np.array([np.ravel(e.domain_)[:2] for e in ests.values()] or [[ks.min(), ks.max()]],
+                    dtype=float)
     lo, hi = min(ks.min(), doms[:, 0].min()), max(ks.max(), doms[:, 1].max())
     pad = 0.5 * max(hi - lo, 1e-12)  # the chart extends 0.15 of the width on each side
     tables = {name: tabulate(est, lo - pad, hi + pad) for name, est in ests.items()}
@@ -296,3 +302,29 @@ def centerline_jobs(study: Any, tmp: Path) -> list[tuple[str, dict[str, Any]]]:
             "title": f"{study.scene.name}: validation load {i + 1}, lattice (dots) against "
                      "the rod predictions"}))
     return jobs
+
+
+def profile_job(study: Any, tmp: Path) -> tuple[str, dict[str, Any]] | None:
+    """The chart of EI(s), ``stiffness-profile.png``, as plain data: each estimator's
+    ``stiffness_profile`` against the reference ``EI_interior_homogeneous * profile`` (the
+    homogeneous lattice's interior section law times each cell's factor; and the lattice's
+    section law per cut where the metrics have it). None: the scene's lattice does not vary
+    along s (no ``reference.profile``) or no estimator has a profile."""
+    metrics = study.metrics
+    ref = metrics.get("reference", {})
+    profiles = {name: e["stiffness_profile"] for name, e in metrics["estimators"].items()
+                if e.get("stiffness_profile")}
+    if ref.get("profile") is None or not profiles:
+        return None
+    factors = np.asarray(ref["profile"], dtype=float)
+    edges = np.linspace(0.0, float(study.calibration.length), factors.size + 1)
+    ei = float(ref.get("EI_interior_homogeneous", ref["EI_interior"]))
+    reference = {"s": 0.5 * (edges[:-1] + edges[1:]), "EI": ei * factors}
+    cuts = ref.get("section_law_per_cut")
+    return ("profile", {
+        "profiles": profiles, "reference": reference,
+        "section_law": ({"s": cuts["s"], "EI": cuts["EI"]} if cuts else None),
+        "selected": metrics.get("selected", {}).get("estimator"),
+        "path": str((tmp / "stiffness-profile.png").resolve()),
+        "title": f"{study.scene.name}: EI(s) per estimator (bands shaded) against the "
+                 f"homogeneous lattice's EI_interior = {ei:.5g} x the profile (dashed)"})

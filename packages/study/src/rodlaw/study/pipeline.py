@@ -52,7 +52,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -64,7 +64,8 @@ from rodlaw.viz import centerline_error
 
 from .scene import LoadSpec, Scene, SceneError, load_scene
 
-__all__ = ["MAX_CENTERLINE_STRETCH", "ROD_ATOL", "ROD_RTOL", "Calibration",
+__all__ = ["EXCLUDED_ATOL", "EXCLUDED_METHOD", "EXCLUDED_RTOL",
+           "MAX_CENTERLINE_STRETCH", "ROD_ATOL", "ROD_RTOL", "Calibration",
            "CalibrationShapeError", "Fits", "GroundTruth", "Measured", "Study",
            "StudyConvergenceError", "StudyResult", "Timer", "Validation", "calibrate",
            "compute_study", "fit", "ground_truth", "run_study", "select_estimator",
@@ -88,6 +89,14 @@ def __getattr__(name: str) -> Any:
 #: Integrator tolerances of the forward rod solves of the validation (the centerline errors
 #: measured are ~1e-4 L and larger; the integrator's are below 1e-8 L).
 ROD_RTOL, ROD_ATOL = 1e-8, 1e-10
+#: The bounded effort of the prediction of a law that the law check excludes from the selection
+#: anyway (:func:`rodlaw.estimators.law_check`: not monotone, EI(0) <= 0): the shooting only,
+#: at looser tolerances. Such a law's forward solve tends to fail slowly (the integrator working
+#: near a vanishing stiffness, ~15 s a load at the tolerances above; the collocation's load
+#: continuation of a non-monotone law ~2 s a load); bounded, a non-monotone law fails at once
+#: (the shooting needs an invertible law) and the integrator gives up sooner. Its row says that
+#: it failed, and that the effort was bounded and why (``effort``).
+EXCLUDED_METHOD, EXCLUDED_RTOL, EXCLUDED_ATOL = "shooting", 1e-6, 1e-8
 #: Relative tolerance of the 1-D search for the best uniform EI.
 UNIFORM_XTOL = 1e-6
 #: Curvature method of the inverse.
@@ -308,12 +317,53 @@ def _invert(m: Measured, noise: float) -> Any:
 
 
 # ----------------------------------------------------------------------------- 4: fit
-def _fit_axis(name: str, odd: bool, samples: list[Any]) -> tuple[Any, dict[str, Any]]:
+def _fit_axis(name: str, odd: bool, samples: list[Any], options: dict[str, Any] | None = None
+              ) -> tuple[Any, dict[str, Any]]:
     """One estimator on one axis (:func:`rodlaw.estimators.fit_named`): (estimator, info)."""
     from rodlaw.estimators import fit_named
 
-    rep = fit_named(name, samples, odd=odd)
+    rep = fit_named(name, samples, odd=odd, **(options or {}))
     return rep.estimator, rep.info()
+
+
+def _is_field(est: Any) -> bool:
+    """True for an estimator (or its class) of a law that varies along s: X = (kappa, s)."""
+    return tuple(getattr(est, "columns", ())) == ("kappa", "s")
+
+
+def _field_options(name: str, scene: Scene, length: float) -> dict[str, Any]:
+    """The lattice's geometry for an estimator of a law along s (none for the others).
+
+    ``length`` (the lattice length L) and ``n_cells`` (its cells), and ``cell_types`` (the
+    scene's sequence, one letter per cell), each where the estimator's factory takes it.
+    """
+    import inspect
+
+    from rodlaw.estimators.registry import get
+
+    factory = get(name).factory
+    if not _is_field(factory):
+        return {}
+    try:
+        accepted = set(inspect.signature(factory).parameters)
+    except (TypeError, ValueError):  # pragma: no cover - no introspectable signature
+        accepted = set()
+    cell_types = scene.lattice.cell_types
+    options = {"length": float(length), "n_cells": int(scene.lattice.cells),
+               "cell_types": list(cell_types) if cell_types is not None else None}
+    return {k: v for k, v in options.items() if k in accepted and v is not None}
+
+
+def _to_law(est: Any, name: str) -> Any:
+    """The estimator's law; a homogeneous one without its own warnings, named after it."""
+    import inspect
+
+    try:
+        accepted = set(inspect.signature(est.to_law).parameters)
+    except (TypeError, ValueError):  # pragma: no cover - no introspectable signature
+        accepted = set()
+    kwargs = {k: v for k, v in (("warn", False), ("name", name)) if k in accepted}
+    return est.to_law(**kwargs)
 
 
 def _trim(samples: Any, s_min: float) -> Any:
@@ -375,17 +425,23 @@ def _output_error(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
 
 
 # ----------------------------------------------------------------------------- 5: validate
-def _predict(rod: Any, load: LoadSpec, s: np.ndarray) -> Any:
+def _predict(rod: Any, load: LoadSpec, s: np.ndarray, bounded: bool = False) -> Any:
     from rodlaw.rod import solve_forward
 
+    if bounded:  # a law excluded anyway: a bounded effort (EXCLUDED_*)
+        return solve_forward(rod, force=load.force, moment=load.moment, follower=load.follower,
+                             method=EXCLUDED_METHOD, rtol=EXCLUDED_RTOL, atol=EXCLUDED_ATOL,
+                             stations=s)
     return solve_forward(rod, force=load.force, moment=load.moment, follower=load.follower,
                          rtol=ROD_RTOL, atol=ROD_ATOL, stations=s)
 
 
-def _stable_prediction(rod: Any, load: LoadSpec, s: np.ndarray) -> tuple[Any, str | None]:
-    """The rod's prediction, or (None, why) when it failed or found no stable equilibrium."""
+def _stable_prediction(rod: Any, load: LoadSpec, s: np.ndarray, bounded: bool = False
+                       ) -> tuple[Any, str | None]:
+    """The rod's prediction, or (None, why) when it failed or found no stable equilibrium
+    (``bounded``: with the bounded effort of a law excluded anyway)."""
     try:
-        sol = _predict(rod, load, s)
+        sol = _predict(rod, load, s, bounded)
     except (RuntimeError, ValueError, ArithmeticError) as exc:
         return None, str(exc)
     if sol.stable is False:
@@ -536,9 +592,11 @@ def _section_law_error(est: Any, sections: list[Any], axis: str, cells: int) -> 
     margin = max(2, cells // 5)
     j = _AXIS_INDEX[axis]
     diffs = []
-    for _, kap, q in sections:
+    for s_mid, kap, q in sections:
         k_in, q_in = kap[margin:cells - margin, j], q[margin:cells - margin, j]
-        diffs.append(np.asarray(est.predict(k_in), float) - q_in)
+        x = (np.column_stack([k_in, np.asarray(s_mid, float)[margin:cells - margin]])
+             if _is_field(est) else k_in)  # a law along s at the cuts' own s
+        diffs.append(np.asarray(est.predict(x), float) - q_in)
     return _rms(np.concatenate(diffs))
 
 
@@ -753,6 +811,18 @@ def _references(scene: Scene, lattice: Any) -> dict[str, Any]:
                             stiffness_references(lattice, axis=other).items()}
     if scene.lattice.profile is not None:  # the stiffness factor per cell (DESIGN.md)
         reference["profile"] = list(scene.lattice.profile)
+        # the per-cell EI the profile means: the homogeneous lattice's interior section law
+        # times the factor (EI_interior above averages the cells of this lattice)
+        from rodlaw.lattice import Lattice
+
+        spec = scene.lattice
+        plain = Lattice.cantilever(cells=spec.cells, section=spec.section,
+                                   spacing=spec.spacing,
+                                   stiffness=(dict(spec.stiffness)
+                                              if isinstance(spec.stiffness, Mapping)
+                                              else spec.stiffness))
+        reference["EI_interior_homogeneous"] = float(
+            stiffness_references(plain, axis=ref_axis)["EI_interior"])
     if scene.lattice.cell_types is not None:  # the sequence's letter per cell
         reference["cell_types"] = list(scene.lattice.cell_types)
     return reference
@@ -824,9 +894,10 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
     with timer("fit"):
         for name in scene.estimators:
             try:
-                by_axis = {a: _fit_axis(name, scene.odd, cal.samples[a]) for a in cal.fit_axes}
-                laws_axis = {a: est.to_law(warn=False, name=f"{name} ({a})")
-                             for a, (est, _) in by_axis.items()}
+                options = _field_options(name, scene, cal.length)
+                by_axis = {a: _fit_axis(name, scene.odd, cal.samples[a], options)
+                           for a in cal.fit_axes}
+                laws_axis = {a: _to_law(est, f"{name} ({a})") for a, (est, _) in by_axis.items()}
             except (ValueError, RuntimeError, ArithmeticError) as exc:
                 failures[name] = f"{type(exc).__name__}: {exc}"
                 log.error("%s: the fit failed: %s", name, exc)
@@ -961,7 +1032,15 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
         return
     for name in fits.names:
         row: dict[str, Any] = dict(load_keys)
-        sol, err = _stable_prediction(rods[name], ld, s)
+        excluded = fits.checks[name]["excluded"]
+        sol, err = _stable_prediction(rods[name], ld, s, bounded=bool(excluded))
+        if excluded:  # predicted all the same, with a bounded effort: the row says so
+            row["effort"] = _bounded_effort(excluded)
+            if sol is None:
+                err = (f"{err} (predicted with the bounded effort of a law excluded from the "
+                       f"selection anyway: {EXCLUDED_METHOD} only, rtol {EXCLUDED_RTOL:g}, "
+                       f"atol {EXCLUDED_ATOL:g}, no collocation; it is excluded because "
+                       f"{_short_error('; '.join(excluded))})")
         if sol is None:
             row.update({"converged": False, "failed": err, "error": err,
                         "centerline_rms_error": None, "centerline_max_error": None,
@@ -979,6 +1058,14 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
         acc.rows[name].append(row)
     acc.uniform.append(_baselines(i, ld, s, c, cal, gj_ratio, entry, acc.failures))
     acc.baselines.append(entry)
+
+
+def _bounded_effort(excluded: list[str]) -> dict[str, Any]:
+    """A validation row's ``effort`` for a law the law check excludes anyway."""
+    return {"bounded": True, "method": EXCLUDED_METHOD, "rtol": EXCLUDED_RTOL,
+            "atol": EXCLUDED_ATOL,
+            "why": "the law is excluded from the selection by the law check whatever its "
+                   "prediction (" + _short_error("; ".join(excluded)) + ")"}
 
 
 def _baselines(i: int, ld: LoadSpec, s: np.ndarray, c: np.ndarray, cal: Calibration,
@@ -1104,8 +1191,65 @@ def _estimator_entry(name: str, fits: Fits, val: Validation, truth: GroundTruth
         entry["axes_note"] = (f"only {cal.fit_axes[0]} was calibrated: the {other} law is the "
                               "same law (square section)")
     entry["law_check"] = fits.checks[name]["law_check"]
+    est = fits.estimators[name][cal.primary]
+    profile = _stiffness_profile(est, info["stiffness_at_zero"], cal)
+    if profile is not None:
+        entry["stiffness_profile"] = profile
+    if _is_field(est):
+        entry["identifiability"] = dict(getattr(est, "identifiability_", None) or {})
+        n_eff = getattr(est, "n_effective_parameters_", None)
+        entry["n_effective_parameters"] = float(n_eff) if n_eff is not None else None
     entry["validation"] = val.rows[name]
     return entry
+
+
+def _stiffness_profile(est: Any, ei0: float, cal: Calibration) -> dict[str, Any] | None:
+    """``estimators.<name>.stiffness_profile`` (DESIGN.md): EI per cell with its band.
+
+    An estimator of a law along s gives its own (``stiffness_profile_``: the cell midpoints,
+    the EI and band of each cell); a homogeneous one its stiffness at zero at every cell of the
+    lattice (band ``[EI, EI]``: it has no variation along s), and only on a scene whose lattice
+    varies along s (``[lattice] profile`` or ``sequence``), so that a homogeneous scene's
+    metrics stay as they were. None: no profile to report.
+    """
+    if _is_field(est):
+        prof = getattr(est, "stiffness_profile_", None)
+        if prof is None:
+            return None
+        out = {"s": [float(v) for v in prof["s"]], "EI": [float(v) for v in prof["EI"]],
+               "band": [[float(a), float(b)] for a, b in prof["band"]]}
+        out.update({k: prof[k] for k in ("identified", "band_kind") if k in prof})
+    elif cal.scene.lattice.profile is None:
+        return None
+    else:
+        cells = cal.scene.lattice.cells
+        edges = np.linspace(0.0, cal.length, cells + 1)
+        out = {"s": [float(v) for v in 0.5 * (edges[:-1] + edges[1:])],
+               "EI": [float(ei0)] * cells, "band": [[float(ei0), float(ei0)]] * cells,
+               "band_kind": "a homogeneous law: its stiffness at zero at every cell (no "
+                            "variation along s)"}
+    error = _profile_error(out, cal)
+    if error is not None:
+        out["error_vs_reference"] = error
+    return out
+
+
+def _profile_error(profile: dict[str, Any], cal: Calibration) -> dict[str, Any] | None:
+    """Per-cell EI against ``EI_interior * profile`` (``reference.profile``): relative RMS over
+    all cells and over the interior ones (None: no profile, or not one value per cell)."""
+    factors = cal.reference.get("profile")
+    ei = np.asarray(profile["EI"], dtype=float)
+    if factors is None or ei.size != len(factors):
+        return None
+    ref = cal.reference.get("EI_interior_homogeneous", cal.reference["EI_interior"]) * \
+        np.asarray(factors, dtype=float)
+    rel = ei / ref - 1.0
+    cells = ei.size
+    margin = max(2, cells // 5)
+    inner = rel[margin:cells - margin] if cells > 2 * margin else rel
+    return {"rms_relative": _rms(rel), "rms_relative_interior": _rms(inner),
+            "max_relative": float(np.max(np.abs(rel))), "interior_margin_cells": margin,
+            "reference": "reference.EI_interior_homogeneous x reference.profile, per cell"}
 
 
 def to_metrics(cal: Calibration, fits: Fits, val: Validation, truth: GroundTruth

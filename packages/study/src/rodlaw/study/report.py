@@ -7,7 +7,8 @@ renamed into it whole, so a failed run leaves a previous result untouched). Fixe
 ``shape-calibration-<i>.csv`` (each measured calibration centerline, columns s, x, y, z: the
 file ``rodlaw estimate`` reads), ``law.png``, ``centerline-<i>.png`` (drawn by the chart helper,
 :mod:`rodlaw.study.chart_helper`), ``lattice-<calibration|validation>-<i>.vtu`` and ``.png``,
-``rod-<estimator>-<i>.vtu``; loads are numbered from 1 in scene order.
+``rod-<estimator>-<i>.vtu``, and ``stiffness-profile.png`` (EI(s) of each estimator, for a
+lattice with a ``profile`` or ``sequence``); loads are numbered from 1 in scene order.
 
 This module writes them (:class:`StudyOutput`, :func:`write_outputs`) and re-exports the names
 of the three modules it was split into.
@@ -30,6 +31,7 @@ from .chart_helper import (
     centerline_jobs,
     draw,
     law_job,
+    profile_job,
     serve,
     tabulate,
 )
@@ -37,8 +39,8 @@ from .report_md import STIFFNESS_TARGET, VALIDATION_TARGET, render_report
 from .staging import Staging
 
 __all__ = ["STIFFNESS_TARGET", "VALIDATION_TARGET", "ChartWorker", "Staging", "StudyOutput",
-           "TabulatedFit", "centerline_jobs", "draw", "law_job", "render_report", "serve",
-           "tabulate", "write_outputs"]
+           "TabulatedFit", "centerline_jobs", "draw", "law_job", "profile_job", "render_report",
+           "serve", "tabulate", "write_outputs"]
 
 log = logging.getLogger("rodlaw.study")
 
@@ -165,6 +167,9 @@ def _write_all(study: Any, tmp: Path, *, render: bool, timer: Any, t_start: floa
         if not law_chart_submitted:
             charts.submit([law_job(cal, study.fits, tmp)])
         charts.submit(centerline_jobs(study, tmp))  # drawn by the helper while this renders
+        profile = profile_job(study, tmp)  # EI(s): a lattice that varies along s only
+        if profile is not None:
+            charts.submit([profile])
     if render:
         with timer("renders"):
             _renders(study, tmp)

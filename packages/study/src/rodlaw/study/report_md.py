@@ -109,7 +109,8 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
         Markdown text referring to the figures by their file names.
     """
     lines = [f"# rodlaw study: {metrics['scene']['name']}", ""]
-    for section in (_summary_section, _scene_section, _law_section, _validation_section,
+    for section in (_summary_section, _scene_section, _law_section, _profile_section,
+                    _validation_section,
                     _output_error_section, _ground_truth_section, _closing_section):
         lines += section(metrics, rendered)
     return "\n".join(lines)
@@ -212,6 +213,11 @@ def _law_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
               "Samples of each calibration shape, each estimator's law with its confidence "
               "band (dashed: the linear extension beyond the fitted range), and below, the "
               "deviation from a straight line through the samples.", ""]
+    along_s = [name for name, e in ests.items() if "identifiability" in e]
+    if along_s:  # no single curve q(kappa): the EI(s) chart shows them
+        lines += [f"Laws that vary along s ({', '.join(along_s)}) are not drawn in this chart "
+                  "(one curve per cell): their stiffness along s is in the next section; "
+                  "their stiffness at 0 below is the median over the identified cells.", ""]
     rows = []
     for name, e in ests.items():
         rows.append([name + (" (selected)" if name == sel["estimator"] else ""),
@@ -228,6 +234,47 @@ def _law_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
     lines += ["## Selection", "", *_selection_table(sel)]
 
     return lines
+
+
+def _profile_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """EI(s): the stiffness-profile chart, the per-cell error, the identifiability advice (a
+    lattice that varies along s only)."""
+    ests, ref = metrics["estimators"], metrics["reference"]
+    if ref.get("profile") is None or not any(
+            e.get("stiffness_profile") for e in ests.values()):
+        return []
+    lines = ["", "## Bending stiffness along s", "",
+             "![stiffness profile](stiffness-profile.png)", "",
+             "Each estimator's EI per cell with its band (homogeneous laws: their stiffness at "
+             "zero at every cell) against the reference: the homogeneous lattice's interior "
+             "section law (EI = "
+             f"{_g(ref.get('EI_interior_homogeneous', ref['EI_interior']), 6)}) times each "
+             "cell's stiffness factor. From centerlines alone a band can be wide: it says how "
+             "much of EI(s) the calibration loads identify.", ""]
+    rows = []
+    for name, e in ests.items():
+        prof = e.get("stiffness_profile")
+        if not prof:
+            continue
+        err = prof.get("error_vs_reference") or {}
+        ident = prof.get("identified")
+        rows.append([name, *(("n/a" if err.get(k) is None else f"{100 * err[k]:.2f}%")
+                             for k in ("rms_relative", "rms_relative_interior",
+                                       "max_relative")),
+                     f"{sum(ident)} of {len(ident)}" if ident is not None else "",
+                     _g(e.get("n_effective_parameters"), 3)])
+    margin = next((p["error_vs_reference"]["interior_margin_cells"] for e in ests.values()
+                   if (p := e.get("stiffness_profile")) and p.get("error_vs_reference")), None)
+    lines += _table(["estimator", "EI RMS error vs reference",
+                     f"interior cells{f' (without {margin} at each end)' if margin else ''}",
+                     "max error", "cells identified", "effective parameters"], rows)
+    advice = [(name, e["identifiability"].get("advice")) for name, e in ests.items()
+              if isinstance(e.get("identifiability"), dict)
+              and e["identifiability"].get("advice")]
+    if advice:
+        lines += ["", "Identifiability (what the calibration loads determine):", ""]
+        lines += [f"- {name}: {text}" for name, text in advice]
+    return [*lines, ""]
 
 
 def _validation_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
@@ -408,7 +455,9 @@ def _closing_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
               "`metrics.json` (every number above), `shape-calibration-<i>.csv` (each "
               "measured calibration centerline: s, x, y, z, as `rodlaw estimate --shape` "
               "reads it), `law.png`, `centerline-<i>.png`, "
-              "`lattice-<calibration|validation>-<i>.vtu`"
+              + ("`stiffness-profile.png` (EI(s)), "
+                 if _profile_section(metrics, rendered) else "")
+              + "`lattice-<calibration|validation>-<i>.vtu`"
               + (" and `.png`" if rendered else "")
               + " (deformed lattices, strain per spring), `rod-<estimator>-<i>.vtu` (the "
               "predicted centerlines); open the VTK files in ParaView.", ""]

@@ -505,6 +505,13 @@ class Scene:
         if repeated:
             raise SceneError(f"[estimators] use names {', '.join(map(repr, repeated))} more "
                              "than once")
+        typed = [n for n in names if n in _NEEDS_SEQUENCE]
+        if typed and self.lattice.cell_types is None:
+            raise SceneError(
+                f"[estimators] use names {', '.join(map(repr, typed))}, which needs [lattice] "
+                "sequence = \"...\" (one letter per cell, with types = {A = 0.8, ...}): it "
+                "pools the cells of each type, and this lattice has no sequence; add one, or "
+                "use \"stiffness-field\" (a per-cell EI(s) that needs no types)")
         object.__setattr__(self, "estimators", names)
         object.__setattr__(self, "odd", _boolean(default_odd if self.odd is None else self.odd,
                                                  "[estimators] odd"))
@@ -813,6 +820,11 @@ def _parse_loads(value: Any, kind: str) -> tuple[LoadSpec, ...]:
         except SceneError as exc:
             raise SceneError(f"[{where}] {exc}") from None
     return tuple(out)
+
+
+#: Estimators that see the cell types of ``[lattice] sequence`` (a scene without one that names
+#: them is a SceneError).
+_NEEDS_SEQUENCE = ("typed",)
 
 
 def _check_estimator_names(names: Sequence[str]) -> None:

@@ -29,6 +29,7 @@ _LAZY = {
     "law_chart": "charts",
     "centerline_chart": "charts",
     "speed_accuracy_chart": "charts",
+    "stiffness_profile_chart": "charts",
     "pareto_front": "charts",
     "save_figure": "charts",
 }

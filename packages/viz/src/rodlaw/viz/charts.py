@@ -44,7 +44,7 @@ from .shapes import curve_of as _curve
 from .shapes import stations_of as _stations
 
 __all__ = ["centerline_chart", "centerline_error", "law_chart", "pareto_front", "save_figure",
-           "speed_accuracy_chart"]
+           "speed_accuracy_chart", "stiffness_profile_chart"]
 
 log = logging.getLogger("rodlaw.viz")
 
@@ -1059,4 +1059,139 @@ def speed_accuracy_chart(rows: Sequence[Mapping[str, Any]], *, error_key: str,
         ax.set_title(title)
     _style(ax)
     ax.grid(True, which="minor", color="0.95", linewidth=0.5)
+    return _finish(fig, path, dpi)
+
+
+# --------------------------------------------------------------------------- EI(s)
+def _profile_arrays(entry: Any, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(s, EI, band or None)`` of one stiffness profile, checked."""
+    if isinstance(entry, Mapping):
+        s, ei, band = entry.get("s"), entry.get("EI"), entry.get("band")
+    elif isinstance(entry, Sequence) and len(entry) in (2, 3):
+        s, ei, band = entry[0], entry[1], entry[2] if len(entry) == 3 else None
+    else:
+        raise ValueError(f"{name} must be a mapping {{'s', 'EI', 'band'}} or a pair (s, EI), "
+                         f"got {type(entry).__name__}")
+    s_arr, ei_arr = np.asarray(s, dtype=float), np.asarray(ei, dtype=float)
+    if s_arr.ndim != 1 or s_arr.size < 1 or s_arr.shape != ei_arr.shape:
+        raise ValueError(f"{name}: s and EI must be 1-D arrays of the same length >= 1, got "
+                         f"shapes {s_arr.shape} and {ei_arr.shape}")
+    if not (np.all(np.isfinite(s_arr)) and np.all(np.isfinite(ei_arr))):
+        raise ValueError(f"{name}: s and EI must be finite")
+    if s_arr.size > 1 and not np.all(np.diff(s_arr) > 0):
+        raise ValueError(f"{name}: s must be strictly increasing (cell midpoints)")
+    if band is None:
+        return s_arr, ei_arr, None
+    b = np.asarray(band, dtype=float)
+    if b.shape != (s_arr.size, 2) or np.any(np.isnan(b)) or np.any(b[:, 0] > b[:, 1]):
+        raise ValueError(f"{name}: band must be [[lo, hi], ...] with lo <= hi, one pair per "
+                         f"cell ({s_arr.size}), got shape {b.shape}")
+    return s_arr, ei_arr, b
+
+
+def _cell_edges(s: np.ndarray) -> np.ndarray:
+    """Cell edges around midpoints ``s`` (equal cells from 0 when there is one midpoint)."""
+    if s.size == 1:
+        return np.array([0.0, 2.0 * s[0]]) if s[0] > 0 else np.array([s[0] - 0.5, s[0] + 0.5])
+    inner = 0.5 * (s[:-1] + s[1:])
+    return np.concatenate([[s[0] - (inner[0] - s[0])], inner, [s[-1] + (s[-1] - inner[-1])]])
+
+
+def _steps(s: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A piecewise-constant value per cell as a polyline over the cell edges."""
+    e = _cell_edges(s)
+    return np.repeat(e, 2)[1:-1], np.repeat(v, 2)
+
+
+def stiffness_profile_chart(profiles: Mapping[str, Any], *, reference: Any = None,
+                            section_law: Any = None, selected: str | None = None,
+                            path: str | os.PathLike[str] | None = None,
+                            title: str | None = None,
+                            xlabel: str = "arc length $s$ (length)",
+                            ylabel: str = r"bending stiffness $EI$ (force$\cdot$length$^2$)",
+                            figsize: tuple[float, float] = (7.0, 4.5),
+                            dpi: float = 150) -> Figure:
+    """Bending stiffness along the rod, EI(s): each estimator's per-cell EI with its band.
+
+    Each profile is drawn as a step line (one value per cell, constant over the cell) with its
+    band shaded in the same colour; a band of zero width (a homogeneous law's ``[EI, EI]``) is
+    not shaded. The reference (e.g. the interior section law times the lattice's profile) is a
+    black dashed step line, the lattice's own section law per cut grey dots. The vertical range
+    covers the EI values and the references with a margin; wider bands (cells the data do not
+    identify) are clipped at the axes and the chart says so.
+
+    Parameters
+    ----------
+    profiles : mapping of str to mapping or pair
+        Per estimator, ``{"s": cell midpoints (length), "EI": per cell (force x length^2),
+        "band": [[lo, hi], ...] (optional)}``, or ``(s, EI)`` / ``(s, EI, band)``.
+    reference : mapping or pair, optional
+        The reference profile, same form (its band is ignored).
+    section_law : mapping or pair, optional
+        The section law per cut, ``{"s": cut positions, "EI": ...}`` or ``(s, EI)``.
+    selected : str, optional
+        The selected estimator's name (drawn thicker, marked in the legend).
+    path : str or PathLike, optional
+        Write the chart there (.png, .svg or .pdf), atomically (checked before drawing).
+    title, xlabel, ylabel : str, optional
+    figsize : (float, float), default (7, 4.5)
+        Inches.
+    dpi : float, default 150
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``fig.axes[0]`` the chart; artists carry gids "profile", "band", "reference",
+        "section_law".
+
+    Raises
+    ------
+    ValueError
+        No profile, profiles whose s, EI or band are of wrong shapes, not finite or not
+        increasing, or an unusable ``path``.
+    """
+    if path is not None:
+        _check_path(path)
+    if not isinstance(profiles, Mapping) or not profiles:
+        raise ValueError("profiles must be a non-empty mapping name -> {'s', 'EI', 'band'}")
+    data = {str(n): _profile_arrays(p, f"profiles[{n!r}]") for n, p in profiles.items()}
+    ref = _profile_arrays(reference, "reference")[:2] if reference is not None else None
+    cuts = _profile_arrays(section_law, "section_law")[:2] if section_law is not None else None
+    fig = _figure(figsize, dpi)
+    ax = fig.subplots()
+    values = [ei for _, ei, _ in data.values()] + [r[1] for r in (ref, cuts) if r is not None]
+    lo, hi = float(min(v.min() for v in values)), float(max(v.max() for v in values))
+    pad = 0.15 * max(hi - lo, 0.05 * max(abs(hi), abs(lo), 1e-300))
+    ylo, yhi = lo - pad, hi + pad
+    clipped = False
+    for i, (name, (s, ei, band)) in enumerate(data.items()):
+        colour = _colour(i)
+        x, y = _steps(s, ei)
+        wide = name == selected
+        ax.plot(x, y, color=colour, lw=2.2 if wide else 1.3, gid="profile", zorder=3,
+                label=_wrap(name + (" (selected)" if wide else "")))
+        if band is not None and np.any(band[:, 1] > band[:, 0]):
+            bx, blo = _steps(s, band[:, 0])
+            _, bhi = _steps(s, band[:, 1])
+            ax.fill_between(bx, np.clip(blo, ylo, yhi), np.clip(bhi, ylo, yhi), color=colour,
+                            alpha=0.15, lw=0, gid="band", zorder=1)
+            clipped |= bool(np.any(band[:, 0] < ylo) or np.any(band[:, 1] > yhi))
+    if ref is not None:
+        x, y = _steps(*ref)
+        ax.plot(x, y, color=_TRUTH_COLOUR, ls="--", lw=1.2, gid="reference", zorder=4,
+                label="reference")
+    if cuts is not None:
+        ax.plot(cuts[0], cuts[1], ls="none", marker=".", color="0.45", gid="section_law",
+                zorder=4, label="section law per cut")
+    ax.set_ylim(ylo, yhi)
+    if clipped:
+        ax.text(0.01, 0.01, "bands wider than the axes are clipped (cells the data do not "
+                "identify)", transform=ax.transAxes, fontsize=7, color="0.4", va="bottom")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        fig.suptitle(_wrap(title, 90), fontsize=10)
+    _style(ax)
+    n_entries = len(data) + (ref is not None) + (cuts is not None)
+    fig.legend(loc="outside lower center", fontsize=8, ncols=min(4, n_entries))
     return _finish(fig, path, dpi)
