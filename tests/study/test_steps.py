@@ -116,13 +116,15 @@ def test_what_was_computed_twice_is_computed_once(tmp_path: Path,
     import rodlaw.estimators.output_error as oe_mod
     from rodlaw.lattice import Equilibrium
 
-    calls: dict[tuple[int, str], int] = {}  # per equilibrium (the references have their own)
+    # per equilibrium (the references have their own); keyed by the object itself, which keeps
+    # it alive: an id() of a collected temporary can be reused by a later equilibrium
+    calls: dict[tuple[Any, str], int] = {}
 
     def counted(name: str) -> Any:
         real = getattr(Equilibrium, name)
 
         def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
-            calls[id(self), name] = calls.get((id(self), name), 0) + 1
+            calls[self, name] = calls.get((self, name), 0) + 1
             return real(self, *args, **kwargs)
         return wrapper
 
@@ -138,7 +140,7 @@ def test_what_was_computed_twice_is_computed_once(tmp_path: Path,
     assert result.metrics["output_error"]["run"] is True
     for eq in result.calibration.equilibria:
         for name in ("section_curvature", "section_resultants"):
-            assert calls[id(eq), name] == 1
+            assert calls[eq, name] == 1
 
 
 # ----------------------------------------------------------------------------- the house rules

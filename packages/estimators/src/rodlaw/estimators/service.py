@@ -7,7 +7,10 @@
   takes ``odd`` (a section symmetric about its principal planes);
 * :data:`DEFAULT_CANDIDATES` -- the built-in estimators, in this order;
 * :data:`DEFAULT_RULE` -- the selection rule (:data:`RULES` lists them, each with the words
-  written as ``selected.by``).
+  written as ``selected.by``); :data:`SHAPE_RULE` (``"loo-shape-1se"``) selects by
+  leave-one-load-out shape error, given per-candidate ``shape_scores`` (the study computes
+  them with :data:`MIN_SHAPE_LOADS` or more calibration loads, and uses the default rule
+  with fewer).
 
 A candidate is excluded from the selection (``candidates[].excluded`` says why) when its fit
 failed, its stiffness at zero is not positive, or its law is not monotone on its fitted range
@@ -26,9 +29,9 @@ from typing import Any
 import numpy as np
 
 __all__ = ["DEFAULT_CANDIDATES", "DEFAULT_ODD", "DEFAULT_RULE", "FIELD_CANDIDATES",
-           "KINK_MIN_SPAN",
-           "KINK_MOMENT_TOL", "MIN_RELATIVE_STIFFNESS", "RULES", "FitReport", "fit_named",
-           "law_check", "select", "stiffness_at_zero"]
+           "KINK_MIN_SPAN", "KINK_MOMENT_TOL", "MIN_RELATIVE_STIFFNESS", "MIN_SHAPE_LOADS",
+           "RULES", "SHAPE_RULE", "FitReport", "fit_named", "law_check", "select",
+           "stiffness_at_zero"]
 
 #: Fit odd laws by default (the lattice's section is symmetric about both principal planes).
 DEFAULT_ODD = True
@@ -44,7 +47,15 @@ RULES = {
     "fewest-within-1se": "fewest coefficients among the candidates whose cross-validation "
                          "error is within one standard error of the smallest (calibration "
                          "data only)",
+    "loo-shape-1se": "fewest effective parameters among the candidates whose leave-one-load-out "
+                     "shape error (refit on the other calibration loads, the held-out "
+                     "calibration centerline predicted by the forward rod, RMS error / L at "
+                     "the measured stations, mean over the held-out loads) is within one "
+                     "standard error of the smallest",
 }
+#: The rule that selects by predicted shape (it needs per-candidate ``shape_scores``), and the
+#: fewest calibration loads it is used with (one held out, at least two left to fit on).
+SHAPE_RULE, MIN_SHAPE_LOADS = "loo-shape-1se", 3
 #: The rule every command uses unless told otherwise.
 DEFAULT_RULE = "smallest-cv"
 _FALLBACK_BY = "smallest law RMS residual on the calibration samples (no CV error available)"
@@ -351,7 +362,8 @@ def _field(rep: FitReport | Mapping[str, Any], key: str) -> Any:
 
 def select(reports: Mapping[str, FitReport | Mapping[str, Any] | None], *,
            rule: str = DEFAULT_RULE, exclusions: Mapping[str, Sequence[str]] | None = None,
-           order: Sequence[str] | None = None) -> dict[str, Any]:
+           order: Sequence[str] | None = None,
+           shape_scores: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
     """Select one estimator among fitted candidates.
 
     Parameters
@@ -365,24 +377,39 @@ def select(reports: Mapping[str, FitReport | Mapping[str, Any] | None], *,
         Per candidate, why it may not be selected (e.g. :func:`law_check`'s reasons).
     order : sequence of str, optional
         The candidates' order (default: that of ``reports`` then ``exclusions``).
+    shape_scores : mapping of str to mapping, optional
+        Needed by :data:`SHAPE_RULE` (and used by it only): per candidate ``{"score",
+        "std_error", "effective_parameters", "excluded"}``, its leave-one-load-out shape error
+        (RMS centerline error / L, mean over the held-out loads; None: not scored), the
+        standard error of that mean, its effective number of parameters, and why it has no
+        score (None: it has one).
 
     Returns
     -------
     dict
         ``{"estimator", "chosen", "by", "rule", "score", "candidates": [{"estimator",
         "chosen", "score", "excluded"}]}``; ``estimator`` is None (``chosen`` ``"none"``) when
-        every candidate is excluded.
+        every candidate is excluded. With :data:`SHAPE_RULE` each candidate also has
+        ``score_std_error``, ``effective_parameters`` and ``within_one_se``, and the result
+        ``why`` (why the winner won, in words).
 
     Raises
     ------
     ValueError
-        An unknown ``rule`` (the message lists the valid ones).
+        An unknown ``rule`` (the message lists the valid ones), or :data:`SHAPE_RULE` without
+        ``shape_scores``.
     """
     if rule not in RULES:
         raise ValueError(f"rule must be one of {sorted(RULES)}, got {rule!r}")
     exclusions = exclusions or {}
     names = list(order) if order is not None else list(
         dict.fromkeys([*reports, *exclusions]))
+    if rule == SHAPE_RULE:
+        if shape_scores is None:
+            raise ValueError(f"rule {SHAPE_RULE!r} needs shape_scores (per candidate its "
+                             "leave-one-load-out shape error); give them, or use rule "
+                             f"{DEFAULT_RULE!r}")
+        return _select_by_shape(reports, exclusions, names, shape_scores)
     eligible = [n for n in names if reports.get(n) is not None and not exclusions.get(n)]
     use_cv = any(_finite_or_none(_field(reports[n], "cv_error")) is not None  # type: ignore
                  for n in eligible)
@@ -412,3 +439,58 @@ def select(reports: Mapping[str, FitReport | Mapping[str, Any] | None], *,
                                           c["score"]))
     return {"estimator": best["estimator"], "chosen": best["chosen"], "by": by, "rule": rule,
             "score": best["score"], "candidates": candidates}
+
+
+def _select_by_shape(reports: Mapping[str, FitReport | Mapping[str, Any] | None],
+                     exclusions: Mapping[str, Sequence[str]], names: list[str],
+                     scores: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    """:data:`SHAPE_RULE`: the fewest effective parameters within one standard error (that of
+    the best candidate's mean) of the smallest leave-one-load-out shape error; ties by score."""
+    candidates = []
+    for n in names:
+        rep, sc = reports.get(n), dict(scores.get(n) or {})
+        why = list(exclusions.get(n, []))
+        if rep is None and not why:
+            why.append("not fitted")
+        score = _finite_or_none(sc.get("score"))
+        if not why and sc.get("excluded"):
+            why.append(str(sc["excluded"]))
+        if not why and score is None:
+            why.append("no leave-one-load-out shape error (the selection rule needs one)")
+        candidates.append({"estimator": n, "chosen": _field(rep, "chosen") if rep is not None
+                           else None, "score": score,
+                           "score_std_error": _finite_or_none(sc.get("std_error")),
+                           "effective_parameters": _finite_or_none(
+                               sc.get("effective_parameters")),
+                           "excluded": "; ".join(why) or None, "within_one_se": False})
+    by = RULES[SHAPE_RULE]
+    ok = [c for c in candidates if c["excluded"] is None]
+    if not ok:
+        return {"estimator": None, "chosen": "none", "by": by, "rule": SHAPE_RULE,
+                "score": None, "candidates": candidates,
+                "note": "every candidate was excluded (see candidates[].excluded)"}
+    best = min(ok, key=lambda c: c["score"])
+    threshold = best["score"] + (best["score_std_error"] or 0.0)
+    within = [c for c in ok if c["score"] <= threshold]
+    for c in within:
+        c["within_one_se"] = True
+    inf = float("inf")
+
+    def size(c: dict[str, Any]) -> float:
+        return inf if c["effective_parameters"] is None else c["effective_parameters"]
+
+    win = min(within, key=lambda c: (size(c), c["score"]))
+    others = [c["estimator"] for c in within if c is not win]
+    why = (f"{win['estimator']} has {_count(win['effective_parameters'])} effective "
+           f"parameters, the fewest among the {len(within)} candidate(s) whose "
+           f"leave-one-load-out shape error is within one standard error of the smallest "
+           f"({best['estimator']}: {best['score']:.4g} + {best['score_std_error'] or 0.0:.3g}"
+           f" = {threshold:.4g} of L)"
+           + (f"; also within: {', '.join(others)}" if others else "")
+           + f"; its own error is {win['score']:.4g} of L")
+    return {"estimator": win["estimator"], "chosen": win["chosen"], "by": by,
+            "rule": SHAPE_RULE, "score": win["score"], "why": why, "candidates": candidates}
+
+
+def _count(value: float | None) -> str:
+    return "an unknown number of" if value is None else f"{value:.3g}"

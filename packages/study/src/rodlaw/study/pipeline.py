@@ -18,11 +18,15 @@ DESIGN.md, seed paper sections 3-4):
    uniform (linear) law can do is found by a 1-D minimization of the same error over EI;
 6. compare the inverse's curvature and moment samples with the lattice's own section-frame
    curvature and section resultants (the ground truth the paper could not show);
-7. select one estimator (``metrics["selected"]``, :func:`rodlaw.estimators.select` with its
-   default rule): the smallest cross-validation error among the candidates that are not
-   excluded (a failed fit or validation prediction, a stiffness at
+7. select one estimator (``metrics["selected"]``, :func:`rodlaw.estimators.select`) among
+   the candidates that are not excluded (a failed fit or validation prediction, a stiffness at
    zero <= 0, a law not monotone on its fitted range unless the samples show the kink); each
-   candidate says why it was excluded.
+   candidate says why it was excluded. With three or more calibration loads
+   (``MIN_SHAPE_LOADS``) by predicted shape (rule ``"loo-shape-1se"``): each estimator is
+   refitted on all loads but one and predicts the held-out calibration centerline with the
+   forward rod; the fewest effective parameters within one standard error of the smallest
+   mean error wins. With fewer loads by the default rule (``"smallest-cv"``: the smallest
+   cross-validation error), which ``selected.by`` names.
 
 Failures are loud, never a silent wrong answer. A calibration shape whose centerline stretches
 by more than :data:`MAX_CENTERLINE_STRETCH` of L (the inextensible rod cannot represent it), or
@@ -64,7 +68,7 @@ from rodlaw.viz import centerline_error
 
 from .scene import LoadSpec, Scene, SceneError, load_scene
 
-__all__ = ["EXCLUDED_ATOL", "EXCLUDED_METHOD", "EXCLUDED_RTOL",
+__all__ = ["EXCLUDED_ATOL", "EXCLUDED_METHOD", "EXCLUDED_RTOL", "LOO_MIN_CURVATURE_FRACTION",
            "MAX_CENTERLINE_STRETCH", "ROD_ATOL", "ROD_RTOL", "Calibration",
            "CalibrationShapeError", "Fits", "GroundTruth", "Measured", "Study",
            "StudyConvergenceError", "StudyResult", "Timer", "Validation", "calibrate",
@@ -97,6 +101,11 @@ ROD_RTOL, ROD_ATOL = 1e-8, 1e-10
 #: (the shooting needs an invertible law) and the integrator gives up sooner. Its row says that
 #: it failed, and that the effort was bounded and why (``effort``).
 EXCLUDED_METHOD, EXCLUDED_RTOL, EXCLUDED_ATOL = "shooting", 1e-6, 1e-8
+#: The selection by leave-one-load-out shape error needs every fitted bending law calibrated
+#: without each load in turn: the other loads' largest |curvature| about each fitted axis must
+#: reach this fraction of all the loads' (else the selection keeps the default rule and
+#: ``selected.rule_note`` names the load that alone calibrates that axis).
+LOO_MIN_CURVATURE_FRACTION = 0.01
 #: Relative tolerance of the 1-D search for the best uniform EI.
 UNIFORM_XTOL = 1e-6
 #: Curvature method of the inverse.
@@ -668,6 +677,12 @@ class Fits:
         metrics entry.
     torsion_gj : float or None
         GJ from the twist samples (3-D scenes; None: none measured).
+    shape_scores : dict of str to dict or None
+        With :data:`rodlaw.estimators.service.MIN_SHAPE_LOADS` or more calibration loads, per
+        fitted estimator its leave-one-load-out shape error (:func:`_loo_shape_scores`, the
+        ``shape_scores`` of :func:`rodlaw.estimators.select`); None with fewer loads, or when
+        ``shape_rule_note`` says why the rule cannot be used (a load that alone calibrates an
+        axis).
     """
 
     calibration: Calibration = field(repr=False)
@@ -679,6 +694,8 @@ class Fits:
     output_error: Any = field(repr=False)
     output_error_entry: dict[str, Any]
     torsion_gj: float | None
+    shape_scores: dict[str, dict[str, Any]] | None = None
+    shape_rule_note: str | None = None
 
     @property
     def names(self) -> list[str]:
@@ -919,9 +936,153 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
     with timer("output_error"):
         oe_fit, oe_entry = _output_error(scene, cal)
     gj = _torsion_gj(cal.samples["twist"]) if cal.plane is None else None
+    from rodlaw.estimators.service import MIN_SHAPE_LOADS
+
+    shape_scores, shape_note = None, None
+    if len(cal.measured) >= MIN_SHAPE_LOADS:
+        shape_note = _shape_rule_blocker(cal, scene)
+        if shape_note is not None:
+            log.warning("%s", shape_note)
+    if len(cal.measured) >= MIN_SHAPE_LOADS and shape_note is None:  # by predicted shape
+        say(f"[3/6] leave-one-load-out shape errors: {len(fitted)} estimator(s) x "
+            f"{len(cal.measured)} held-out calibration load(s)")
+        with timer("loo_selection"):
+            shape_scores = _loo_shape_scores(cal, scene, fitted, reports, checks, gj)
     return Fits(calibration=cal, estimators=fitted, reports=reports, laws=laws,
                 failures=failures, checks=checks, output_error=oe_fit,
-                output_error_entry=oe_entry, torsion_gj=gj)
+                output_error_entry=oe_entry, torsion_gj=gj, shape_scores=shape_scores,
+                shape_rule_note=shape_note)
+
+
+def _shape_rule_blocker(cal: Calibration, scene: Scene) -> str | None:
+    """Why the selection by leave-one-load-out shape error cannot be used (None: it can): a
+    calibration load without which a fitted bending law is not calibrated (the other loads'
+    largest |curvature| about that axis below :data:`LOO_MIN_CURVATURE_FRACTION` of all the
+    loads')."""
+    s_min = scene.clamp_cells * scene.lattice.spacing
+    for axis in cal.fit_axes:
+        peak = [float(np.max(np.abs(_trim(inv.axes[axis], s_min).kappa), initial=0.0))
+                if axis in inv.axes else 0.0 for inv in cal.inverses]
+        top = max(peak)
+        for k in range(len(peak)):
+            rest = max(p for j, p in enumerate(peak) if j != k)
+            if not rest >= LOO_MIN_CURVATURE_FRACTION * top:
+                return (f"the selection by leave-one-load-out shape error was not used: "
+                        f"calibration load {k + 1} alone bends the rod about {axis} (the other "
+                        f"loads reach |curvature| <= {rest:.3g}, below "
+                        f"{LOO_MIN_CURVATURE_FRACTION:g} of its {peak[k]:.3g}), so leaving it "
+                        "out leaves that law uncalibrated; add a second calibration load that "
+                        "bends the rod about that axis")
+    return None
+
+
+def _effective_parameters(est: Any, report: Any) -> float:
+    """The effective number of parameters of a fitted estimator: its
+    ``n_effective_parameters_`` (a law along s), else its coefficient count."""
+    n_eff = getattr(est, "n_effective_parameters_", None)
+    return float(n_eff) if n_eff is not None else float(report.n_coefficients)
+
+
+def _loo_shape_scores(cal: Calibration, scene: Scene, fitted: dict[str, dict[str, Any]],
+                      reports: dict[str, dict[str, Any]], checks: dict[str, dict[str, Any]],
+                      gj: float | None) -> dict[str, dict[str, Any]]:
+    """Per fitted estimator, its leave-one-load-out shape error (the selection's score).
+
+    For each calibration load k, the estimator is refitted (same options) on the samples of
+    the other loads, and the forward rod with that law predicts load k at its measured
+    stations (the validation's solver settings); the error of load k is the RMS of
+    ``|c_i - r(s_i)| / L`` over the measured centerline. The score is the mean over k, with
+    the standard error of that mean (``std(ddof=1) / sqrt(K)``). A law the law check excludes
+    is not scored (it is never selected); a refit or a held-out prediction that fails leaves
+    the estimator without a score, with the reason (``excluded``). A refit law that the law
+    check excludes is predicted with the bounded effort (:data:`EXCLUDED_METHOD`). rodlaw's
+    warnings of the refits and held-out predictions are recorded in the entry (``warnings``),
+    not raised: they concern a law fitted to part of the data, not the study's laws.
+
+    Returns
+    -------
+    dict of str to dict
+        ``{"score", "std_error", "effective_parameters", "excluded", "folds", "warnings"}``;
+        ``folds`` the error of each held-out load that was predicted, in units of L.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for name, by_axis in fitted.items():
+        eff = _effective_parameters(by_axis[cal.primary], reports[name][cal.primary])
+        entry: dict[str, Any] = {"score": None, "std_error": None,
+                                 "effective_parameters": eff, "excluded": None, "folds": [],
+                                 "warnings": []}
+        out[name] = entry
+        if checks[name]["excluded"]:
+            entry["excluded"] = "not scored: the law check excludes it"
+            continue
+        options = _field_options(name, scene, cal.length)
+        errors: list[float] = []
+        for k, load in enumerate(scene.calibration):
+            why = None
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    rod, bounded = _held_out_rod(name, k, cal, scene, options, gj)
+                except (ValueError, RuntimeError, ArithmeticError) as exc:
+                    why = (f"its refit without calibration load {k + 1} failed: "
+                           f"{type(exc).__name__}: {_short_error(str(exc))}")
+                else:
+                    m = cal.measured[k]
+                    sol, err = _stable_prediction(rod, load, m.s, bounded)
+                    if sol is None:
+                        why = (f"its prediction of calibration load {k + 1} from the other "
+                               f"loads failed: {_short_error(str(err))}")
+                    else:
+                        errors.append(_rms(centerline_error((m.s, m.points), sol,
+                                                            length=cal.length)[1]))
+            _fold_warnings(caught, k, entry["warnings"])
+            if why is not None:
+                entry["excluded"] = why
+                log.warning("%s: %s", name, why)
+                break
+            entry["folds"].append(errors[-1])
+        if entry["excluded"] is None:
+            e = np.asarray(errors, dtype=float)
+            entry["score"] = float(e.mean())
+            entry["std_error"] = float(e.std(ddof=1) / math.sqrt(e.size))
+    return out
+
+
+def _fold_warnings(caught: list[warnings.WarningMessage], k: int, notes: list[str]) -> None:
+    """rodlaw's warnings of held-out load ``k`` into ``notes`` (once each); others warned
+    again."""
+    for w in caught:
+        if getattr(w.category, "__module__", "").startswith("rodlaw"):
+            text = f"without calibration load {k + 1}: {w.category.__name__}: {w.message}"
+            if text not in notes:
+                notes.append(text)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+def _held_out_rod(name: str, k: int, cal: Calibration, scene: Scene, options: dict[str, Any],
+                  gj: float | None) -> tuple[Any, bool]:
+    """The rod of estimator ``name`` refitted without calibration load ``k``, and whether the
+    law check excludes the refitted law (its prediction then gets the bounded effort)."""
+    from rodlaw.rod import LinearLaw, Rod
+
+    s_min = scene.clamp_cells * scene.lattice.spacing
+    samples = {axis: [_trim(inv.axes[axis], s_min) for j, inv in enumerate(cal.inverses)
+                      if j != k and axis in inv.axes] for axis in ("bend1", "bend2", "twist")}
+    laws, infos = {}, {}
+    for axis in cal.fit_axes:
+        if not samples[axis]:
+            raise ValueError(f"no other calibration load bends the rod about {axis}")
+        est, infos[axis] = _fit_axis(name, scene.odd, samples[axis], options)
+        laws[axis] = _to_law(est, f"{name} ({axis})")
+    bounded = bool(_law_checks(laws, infos, samples, list(cal.fit_axes))["excluded"])
+    law1 = laws.get("bend1", laws.get("bend2"))
+    law2 = laws.get("bend2", laws.get("bend1"))
+    gj_k = (_torsion_gj(samples["twist"]) or gj) if cal.plane is None else gj
+    ei0 = infos[cal.primary]["stiffness_at_zero"]
+    if gj_k is None:  # as the validation's rods: GJ = the bending stiffness at zero
+        gj_k = ei0 if math.isfinite(ei0) and ei0 > 1e-12 else 1e-12
+    return Rod(length=cal.length, bending=(law1, law2), torsion=LinearLaw(gj_k)), bounded
 
 
 def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
@@ -1151,6 +1312,7 @@ def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
     """``metrics["selected"]`` (:func:`rodlaw.estimators.select` with the study's rule): a
     failed fit or validation prediction, EI(0) <= 0 or a non-monotone law excludes."""
     from rodlaw.estimators import DEFAULT_RULE, select
+    from rodlaw.estimators.service import SHAPE_RULE
 
     cal = fits.calibration
     exclusions = {name: [f"the fit failed: {why}"] for name, why in fits.failures.items()}
@@ -1160,8 +1322,14 @@ def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
             "message)" if len(why) > 200 else f"its prediction of {why}"
             for why in val.own_failures[name]]
     reports = {name: fits.reports[name][cal.primary] for name in fits.names}
-    selected = select(reports, rule=DEFAULT_RULE, exclusions=exclusions,
-                      order=list(cal.scene.estimators))
+    if fits.shape_scores is not None:  # enough calibration loads: by predicted shape
+        selected = select(reports, rule=SHAPE_RULE, exclusions=exclusions,
+                          order=list(cal.scene.estimators), shape_scores=fits.shape_scores)
+    else:
+        selected = select(reports, rule=DEFAULT_RULE, exclusions=exclusions,
+                          order=list(cal.scene.estimators))
+        if fits.shape_rule_note is not None:  # enough loads, but one alone calibrates an axis
+            selected["rule_note"] = fits.shape_rule_note
     if selected["estimator"] is None:
         log.error("no estimator selected: every candidate was excluded")
     else:
@@ -1199,6 +1367,8 @@ def _estimator_entry(name: str, fits: Fits, val: Validation, truth: GroundTruth
         entry["identifiability"] = dict(getattr(est, "identifiability_", None) or {})
         n_eff = getattr(est, "n_effective_parameters_", None)
         entry["n_effective_parameters"] = float(n_eff) if n_eff is not None else None
+    if fits.shape_scores is not None:  # the selection's leave-one-load-out shape error
+        entry["leave_one_load_out"] = fits.shape_scores[name]
     entry["validation"] = val.rows[name]
     return entry
 

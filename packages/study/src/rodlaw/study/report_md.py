@@ -75,8 +75,17 @@ def _selection_summary(sel: dict[str, Any]) -> list[str]:
     return [text]
 
 
-def _selection_table(sel: dict[str, Any]) -> list[str]:
-    """The candidate table of the selection, with the rule and the reasons for exclusion."""
+#: The rule name of the selection by predicted shape (rodlaw.estimators.service.SHAPE_RULE;
+#: the report reads metrics only, so it is not imported) and the fewest loads it needs.
+_SHAPE_RULE, _MIN_SHAPE_LOADS = "loo-shape-1se", 3
+
+
+def _selection_table(sel: dict[str, Any], n_calibration: int | None = None) -> list[str]:
+    """The candidate table of the selection, with the rule and the reasons for exclusion
+    (``n_calibration``: the number of calibration loads, to say why the shape rule was not
+    used)."""
+    if sel.get("rule") == _SHAPE_RULE:
+        return _shape_selection_table(sel)
     lines = [f"Rule: {sel['by']}, among the estimators that are not excluded. Excluded: a fit "
              "or a validation prediction that failed, a stiffness at zero curvature <= 0, or a "
              "law that is not monotone inside its fitted range unless the calibration samples "
@@ -90,6 +99,39 @@ def _selection_table(sel: dict[str, Any]) -> list[str]:
     lines += _table(["candidate", "basis chosen", "score", "excluded (why)"], rows)
     if sel["estimator"] is None:
         lines += ["", "**Every candidate was excluded: no law is selected.**"]
+    if sel.get("rule_note"):  # enough loads, but the shape rule could not be used
+        lines += ["", f"{sel['rule_note'][0].upper()}{sel['rule_note'][1:]}; the rule above "
+                  f"({sel.get('rule')}) was used."]
+    elif n_calibration is not None and n_calibration < _MIN_SHAPE_LOADS:
+        lines += ["", f"The selection by predicted shape (leave-one-load-out, rule "
+                  f"{_SHAPE_RULE}) needs at least {_MIN_SHAPE_LOADS} calibration loads; this "
+                  f"scene has {n_calibration}, so the rule above ({sel.get('rule')}) was used."]
+    return [*lines, ""]
+
+
+def _shape_selection_table(sel: dict[str, Any]) -> list[str]:
+    """The candidate table of the selection by leave-one-load-out shape error, and why the
+    winner won."""
+    lines = [f"Rule ({_SHAPE_RULE}): {sel['by']}, among the estimators that are not excluded. "
+             "Excluded: a fit, a held-out or a validation prediction that failed, a stiffness "
+             "at zero curvature <= 0, or a law that is not monotone inside its fitted range "
+             "unless the calibration samples show that maximum (a kink). Scores in units of "
+             "L.", ""]
+    rows = []
+    for c in sel.get("candidates", []):
+        mark = " (selected)" if c["estimator"] == sel["estimator"] else ""
+        rows.append([c["estimator"] + mark, _short(c["chosen"]) if c.get("chosen") else "n/a",
+                     _g(c.get("score"), 4), _g(c.get("score_std_error"), 3),
+                     _g(c.get("effective_parameters"), 3),
+                     "yes" if c.get("within_one_se") else "no",
+                     _cell(c["excluded"]) if c.get("excluded") else "no"])
+    lines += _table(["candidate", "basis chosen", "leave-one-load-out shape error",
+                     "standard error", "effective parameters", "within 1 SE of the best",
+                     "excluded (why)"], rows)
+    if sel["estimator"] is None:
+        lines += ["", "**Every candidate was excluded: no law is selected.**"]
+    elif sel.get("why"):
+        lines += ["", f"Why {sel['estimator']}: {sel['why']}."]
     return [*lines, ""]
 
 
@@ -231,7 +273,7 @@ def _law_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
     lines += ["", "The section-law error compares each law with the lattice's own section "
               "moments at its section-frame curvatures (interior cuts): the ground truth of "
               "the law.", ""]
-    lines += ["## Selection", "", *_selection_table(sel)]
+    lines += ["## Selection", "", *_selection_table(sel, len(metrics.get("calibration", [])))]
 
     return lines
 
