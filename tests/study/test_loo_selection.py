@@ -1,6 +1,7 @@
 """Selection by predicted shape (issue 15, item 6): with three or more calibration loads the
 study selects by leave-one-load-out shape error and the one-standard-error rule toward fewer
-effective parameters (rule ``loo-shape-1se``); with fewer it keeps the default rule and names it.
+effective parameters (rule ``loo-shape-1se``); with fewer it selects by the CV error on shared
+law-space folds (rule ``shared-cv-1se``) and names it.
 
 The scores are checked against an independent recomputation of one fold (refit on the other
 loads with :func:`rodlaw.estimators.fit_named`, predict with :func:`rodlaw.rod.solve_forward`),
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 
 from rodlaw.estimators import RULES, fit_named, select
-from rodlaw.estimators.service import DEFAULT_RULE, MIN_SHAPE_LOADS, SHAPE_RULE
+from rodlaw.estimators.service import MIN_SHAPE_LOADS, SHAPE_RULE, SHARED_CV_RULE
 from rodlaw.rod import LinearLaw, Rod, solve_forward
 from rodlaw.study import Scene
 from rodlaw.study.pipeline import ROD_ATOL, ROD_RTOL, compute_study
@@ -114,19 +115,22 @@ def test_one_fold_matches_an_independent_refit_and_forward_solve(three_loads: An
     assert fold == pytest.approx(float(np.sqrt(np.mean(e * e))), rel=1e-6)
 
 
-def test_one_calibration_load_keeps_the_default_rule_and_names_it() -> None:
+def test_one_calibration_load_selects_on_shared_folds_and_names_the_rule() -> None:
     study = compute_study(scene(CALIBRATION[:1], ["polynomial", "typed"]))
     sel = study.metrics["selected"]
-    assert study.fits.shape_scores is None
-    assert sel["rule"] == DEFAULT_RULE and sel["by"] == RULES[DEFAULT_RULE]
-    assert all("score_std_error" not in c for c in sel["candidates"])
+    assert study.fits.shape_scores is None and study.fits.cv_scores is not None
+    assert sel["rule"] == SHARED_CV_RULE and sel["by"] == RULES[SHARED_CV_RULE]
+    assert "blocks" in sel["scheme"]
+    assert all("score_std_error" in c for c in sel["candidates"])
     text = render_report(study.metrics, rendered=False)
     assert f"needs at least {MIN_SHAPE_LOADS} calibration loads" in text
+    assert "CV error on shared folds" in text
 
 
-def test_a_load_that_alone_calibrates_an_axis_keeps_the_default_rule_and_says_so() -> None:
+def test_a_load_that_alone_calibrates_an_axis_uses_shared_folds_and_says_so() -> None:
     """3-D, three loads: only the second bends the rod about a1 (bend1); without it that law
-    is not calibrated, so no leave-one-load-out score exists and the default rule is used."""
+    is not calibrated, so no leave-one-load-out score exists and the rule of fewer loads is
+    used (shared law-space folds on the primary axis), with the reason."""
     study = compute_study(Scene.from_dict({
         "name": "loo-3d",
         "lattice": {"cells": 8},
@@ -138,7 +142,7 @@ def test_a_load_that_alone_calibrates_an_axis_keeps_the_default_rule_and_says_so
     }))
     sel = study.metrics["selected"]
     assert study.fits.shape_scores is None
-    assert sel["rule"] == DEFAULT_RULE and sel["by"] == RULES[DEFAULT_RULE]
+    assert sel["rule"] == SHARED_CV_RULE and sel["by"] == RULES[SHARED_CV_RULE]
     assert "calibration load 2 alone bends the rod about bend1" in sel["rule_note"]
     assert sel["estimator"] == "polynomial"
     assert sel["rule_note"][1:] in render_report(study.metrics, rendered=False)

@@ -78,8 +78,9 @@ def test_round_trip_through_to_dict() -> None:
     again = Scene.from_dict(scene.to_dict())
     assert again == scene
     d = scene.to_dict()
-    assert d["estimators"] == {"use": list(DEFAULT_ESTIMATORS), "odd": True, "clamp_cells": 0,
-                                "output_error": "linear"}
+    # the paper scene names DESIGN.md's four (the default list adds the laws along s)
+    assert d["estimators"] == {"use": list(DEFAULT_ESTIMATORS[:4]), "odd": True,
+                                "clamp_cells": 0, "output_error": "linear"}
     assert d["measurement"] == {"noise": 0.0, "seed": 0, "frames": False}
 
 

@@ -197,7 +197,8 @@ def test_builtin_sequence_scene() -> None:
     assert scene.validation[1].force[1] == pytest.approx(1.4 * scene.calibration[0].force[1])
     assert scene.measurement.noise == 0.0
     # the paper's homogeneous candidates and the laws along s that this scene exists for
-    assert scene.estimators == (*paper.estimators, "stiffness-field", "typed", "tensor")
+    assert scene.estimators == ("sinusoidal", "polynomial", "spline", "ridge",
+                                "stiffness-field", "typed", "tensor")
     assert scene.planar and scene.plane == "xy"
     # the lattice is built with the profile: each spring scaled by its cell's factor
     built, uniform = lat.build(), LatticeSpec(cells=30).build()

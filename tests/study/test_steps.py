@@ -34,6 +34,7 @@ force = [0.0, 0.02, 0.0]
 force = [-0.005, 0.01, 0.0]
 moment = [0.0, 0.0, 0.02]
 [estimators]
+use = ["sinusoidal", "polynomial", "spline", "ridge"]  # rodlaw estimate's own candidates
 output_error = "{oe}"
 """
 PACKAGE = Path(study.__file__).parent

@@ -32,7 +32,14 @@ The families and what they sweep (modules of this package):
 ``stability``
     The stability map: noise level x method (curvature method x estimator, and the
     errors-in-variables and output-error variants) -> law error and validation error
-    (:mod:`.stability`: ``stability.png``, ``stability.csv``).
+    (:mod:`.stability`: ``stability.png``, ``stability.csv``); and where each law along s
+    breaks: noise, number of calibration loads, profile contrast -> per-cell EI error and
+    validation error with a pass/fail verdict (``stability-fields.png``,
+    ``stability-fields.csv``).
+``fields``
+    Laws along s (the stiffness-field, typed and tensor estimators, the per-cell output-error
+    fit) on a random two-type lattice: time against per-cell EI error and against validation
+    error, over each method's accuracy knob (:mod:`.fields`).
 
 Two scripts measure what is not a sweep: ``python -m rodlaw.bench.startup`` (the cold start
 of ``rodlaw study``) and ``python -m rodlaw.bench.renders`` (the off-screen renders).
@@ -57,7 +64,8 @@ BENCHES: dict[str, tuple[tuple[str, str], ...]] = {
     "inverse": (("inverse", "tasks"),),
     "estimators": (("estimators", "tasks"),),
     "study": (("study", "tasks"),),
-    "stability": (("stability", "tasks"),),
+    "stability": (("stability", "tasks"), ("fields", "stability_tasks")),
+    "fields": (("fields", "tasks"),),
 }
 
 

@@ -157,11 +157,15 @@ def _charts(rows: Sequence[Mapping[str, Any]], out: Path) -> list[Path]:
             continue
         if fam == "stability":
             from .stability import chart as stability_chart
-            from .stability import write_map_csv
+            from .stability import field_chart, is_field_row, write_field_map_csv, write_map_csv
 
-            if any(r.get("knob") == "noise" for r in here):
-                write_map_csv(here, out / "stability.csv")
-                paths.append(stability_chart(here, out / "stability.png"))
+            plain = [r for r in here if not is_field_row(r)]
+            if any(r.get("knob") == "noise" for r in plain):
+                write_map_csv(plain, out / "stability.csv")
+                paths.append(stability_chart(plain, out / "stability.png"))
+            if any(is_field_row(r) for r in here):
+                write_field_map_csv(here, out / "stability-fields.csv")
+                paths.append(field_chart(here, out / "stability-fields.png"))
             continue
         measured = [r for r in ok_rows(here) if r.get("error") is not None]
         if not measured:
@@ -208,9 +212,9 @@ def _summary(rows: Sequence[Mapping[str, Any]], quick: bool, seconds: float,
         elif fam == "peers":
             lines += _peer_lines(here)
         elif fam == "stability":
-            from .stability import summary_lines
+            from .stability import field_summary_lines, summary_lines
 
-            lines += summary_lines(here)
+            lines += summary_lines(here) + field_summary_lines(here)
         else:
             table = []
             for case in dict.fromkeys(str(r.get("case") or "") for r in here):

@@ -16,6 +16,11 @@ about both axes, clamped at the origin with tangent +x, dead tip force ``(0, 0.0
     ``"collocation"`` (:func:`rodlaw.rod.solve_collocation`, the energy / boundary-value
     formulation) over its Chebyshev-tail target ``tol``, starting from 8 Chebyshev intervals
     so that the doubling the target asks for shows.
+    ``"shooting planar, per-cell law"``: the same rod written as a per-cell law
+    (:class:`rodlaw.rod.PiecewiseLaw` of 30 equal cells, each ``LinearLaw(EI)``), so the
+    closed form is still its reference; the planar shooting integrates it cell by cell (no
+    step straddles a cell edge): its time against ``"shooting planar"`` is the cost of a law
+    that varies along s.
 ``"cubic law, alpha=2.88"``
     ``Q = EI kappa + c kappa^3`` (``c = 2``, a stiffening law, :class:`CubicLaw`): no closed
     form, so each formulation is measured against the *other* at its tightest setting
@@ -61,6 +66,8 @@ CUBIC = 2.0
 OBLIQUE = 0.7
 #: First Chebyshev resolution of the collocation series (its smallest).
 COLLOCATION_NODES = 8
+#: Cells of the per-cell law series (one interval each, the integrator restarts at each edge).
+CELLS = 30
 ALPHA = math.hypot(*FORCE) * LENGTH**2 / EI
 CASES = {"linear": f"linear law, alpha={ALPHA:.3g}", "cubic": f"cubic law, alpha={ALPHA:.3g}"}
 TIP_ERROR = "tip |dr| / L"
@@ -187,6 +194,9 @@ SERIES = {
                                     f"{OBLIQUE:g} rad about x, model chosen by solve_forward"),
     "collocation": ("tol", f"Chebyshev tail target (rad), from {COLLOCATION_NODES} intervals "
                            "doubled until met"),
+    "shooting planar, per-cell law": ("rtol", f"atol = 1e-2 rtol; the same rod as a PiecewiseLaw "
+                                      f"of {CELLS} cells (LinearLaw(EI) each), integrated "
+                                      "cell by cell"),
 }
 
 
@@ -214,6 +224,13 @@ def _solve(case: str, method: str, value: float | None) -> tuple[Any, NDArray[np
     if method == "shooting 3-D, oblique plane":
         sol = solve_forward(rod, _oblique_force(), method="shooting", rtol=value,
                             atol=1e-2 * value)
+        return sol, sol.tip_position
+    if method == "shooting planar, per-cell law":
+        from rodlaw.rod import PiecewiseLaw, Rod
+
+        cells = PiecewiseLaw.cells([law] * CELLS, LENGTH)
+        sol = solve_forward(Rod(LENGTH, (cells, cells), rod.torsion), FORCE, method="shooting",
+                            rtol=value, atol=1e-2 * value)
         return sol, sol.tip_position
     raise ValueError(f"unknown rod series {method!r}; valid: {', '.join(SERIES)}")
 

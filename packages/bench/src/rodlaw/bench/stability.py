@@ -50,6 +50,16 @@ machine made the fits 10-15x slower (oversubscription), not faster.
 :func:`chart` draws the map (two heat maps side by side, log colour scale, values in the
 cells, failed cells hatched); :func:`write_map_csv` writes it as ``stability.csv`` (one line
 per method and noise level); :func:`summary_lines` gives the summary's table.
+
+*Laws along s* (:mod:`.fields`: the stiffness-field, typed and tensor estimators and the
+per-cell output-error fit, on the random two-type lattice of issue 15) have a map of their
+own: rows of this family whose case starts with :data:`FIELD_CASE_PREFIX`, ``knob`` the
+condition varied (``noise``, ``loads``, ``contrast``) and a verdict per cell of the map by the
+stated criteria of :func:`rodlaw.bench.fields.verdicts` (validation <= 0.1 % of L, or loud: the
+method raised a clear error). :func:`field_chart` draws it (``stability-fields.png``: per-cell
+EI error and validation error, one panel per condition, the verdict in each cell),
+:func:`write_field_map_csv` writes ``stability-fields.csv`` and :func:`field_summary_lines` the
+summary's table. The homogeneous map above leaves these rows out.
 """
 
 from __future__ import annotations
@@ -73,8 +83,10 @@ from numpy.typing import NDArray
 from .core import Task, Timing, measure, row, skipped, write_text_atomic
 from .rod import Clock, join_notes, sci
 
-__all__ = ["CURVATURES", "FAMILY", "NOISES", "chart", "estimate", "map_cells", "noise_case",
-           "summary_lines", "sweep_method", "tasks", "variant_missing", "write_map_csv"]
+__all__ = ["CURVATURES", "FAMILY", "FIELD_CASE_PREFIX", "NOISES", "chart", "estimate",
+           "field_case", "field_chart", "field_map", "field_summary_lines", "is_field_row",
+           "map_cells", "noise_case", "summary_lines", "sweep_method", "tasks",
+           "variant_missing", "write_field_map_csv", "write_map_csv"]
 
 log = logging.getLogger("rodlaw.bench")
 
@@ -464,7 +476,7 @@ def map_cells(rows: Sequence[Mapping[str, Any]]
     unavailable : dict
         ``method -> note`` of the methods skipped as a whole (no case).
     """
-    here = [r for r in rows if r.get("family", FAMILY) == FAMILY]
+    here = [r for r in rows if r.get("family", FAMILY) == FAMILY and not is_field_row(r)]
     methods = list(dict.fromkeys(str(r["method"]) for r in here))
     cells: dict[tuple[str, float, str], Cell] = {}
     unavailable: dict[str, str] = {}
@@ -644,3 +656,246 @@ def summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
             f"{text(cells.get((m, nz, 'law')))} / {text(cells.get((m, nz, 'validation')))}"
             for nz in noises) + " |")
     return [*lines, ""]
+
+
+# ----------------------------------------------------------------------------- laws along s
+#: The case of every row of the map of laws along s (:mod:`.fields`) starts with this.
+FIELD_CASE_PREFIX = "fields: "
+#: The conditions of that map, in the order of its panels.
+FIELD_DIMENSIONS = ("noise", "loads", "contrast")
+
+
+def field_case(dimension: str, value: str, conditions: str, validation: bool) -> str:
+    """The case of a row of the map of laws along s.
+
+    ``"fields: noise 1e-3 (0.7/1.3, 3 loads, noise 1e-3 h) (validation)"``; the suffix is
+    ``" (per-cell EI)"`` for the per-cell row.
+    """
+    where = f" ({conditions})" if conditions else ""
+    return (f"{FIELD_CASE_PREFIX}{dimension} {value}{where}"
+            + (" (validation)" if validation else " (per-cell EI)"))
+
+
+def is_field_row(r: Mapping[str, Any]) -> bool:
+    """True for a row of the map of laws along s (its case starts with the prefix)."""
+    return str(r.get("case") or "").startswith(FIELD_CASE_PREFIX)
+
+
+@dataclass(frozen=True)
+class FieldCell:
+    """One cell of the map of laws along s: error (None if none), verdict, status, note."""
+
+    error: float | None
+    verdict: str
+    status: str
+    note: str
+
+
+def _verdict(r: Mapping[str, Any], validation: bool) -> str:
+    """The verdict of a row: from its note (``"verdicts: per-cell X, validation Y"``)."""
+    note = str(r.get("note") or "")
+    if r.get("status") == "skipped":
+        return "skipped"
+    marker = "verdicts: per-cell "
+    if marker in note:
+        cell, _, rest = note.split(marker, 1)[1].partition(", validation ")
+        val = rest.split(";", 1)[0].strip()
+        return val if validation else cell.strip()
+    return "loud" if r.get("status") == "failed" else "unknown"
+
+
+def field_map(rows: Sequence[Mapping[str, Any]]
+              ) -> tuple[list[str], dict[str, list[str]],
+                         dict[tuple[str, str, str, str], FieldCell]]:
+    """The map of laws along s of the family's rows.
+
+    Returns
+    -------
+    methods : list of str
+        In the order of the rows.
+    values : dict
+        Per dimension (``noise``, ``loads``, ``contrast``), its values in the order of the rows.
+    cells : dict
+        ``(method, dimension, value, "per-cell" | "validation") -> FieldCell``.
+    """
+    here = [r for r in rows if r.get("family", FAMILY) == FAMILY and is_field_row(r)]
+    methods = list(dict.fromkeys(str(r["method"]) for r in here))
+    values: dict[str, list[str]] = {d: [] for d in FIELD_DIMENSIONS}
+    cells: dict[tuple[str, str, str, str], FieldCell] = {}
+    for r in here:
+        dim, value = str(r.get("knob") or ""), str(r.get("value") or "")
+        if dim not in values:
+            continue
+        if value not in values[dim]:
+            values[dim].append(value)
+        validation = str(r.get("case", "")).endswith("(validation)")
+        err = r.get("error")
+        ok = isinstance(err, float | int) and math.isfinite(float(err))
+        cells[(str(r["method"]), dim, value, "validation" if validation else "per-cell")] = \
+            FieldCell(float(err) if ok else None,  # type: ignore[arg-type]
+                      _verdict(r, validation), str(r.get("status") or "ok"),
+                      str(r.get("note") or ""))
+    return methods, values, cells
+
+
+def write_field_map_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]
+                        ) -> Path:
+    """Write the map of laws along s as CSV (atomically): one line per method and condition.
+
+    Columns: ``method``, ``dimension`` (noise, loads, contrast), ``value``,
+    ``per_cell_error``, ``per_cell_verdict``, ``validation_error``, ``validation_verdict``
+    (verdicts of :func:`rodlaw.bench.fields.verdicts`; ``skipped`` for the time budget).
+    """
+    methods, values, cells = field_map(rows)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(("method", "dimension", "value", "per_cell_error", "per_cell_verdict",
+                "validation_error", "validation_verdict"))
+    for m in methods:
+        for dim in FIELD_DIMENSIONS:
+            for v in values[dim]:
+                pc, val = cells.get((m, dim, v, "per-cell")), cells.get((m, dim, v, "validation"))
+                if pc is None and val is None:
+                    continue
+                out: list[str] = [m, dim, v]
+                for c in (pc, val):
+                    out += ["" if c is None or c.error is None else repr(c.error),
+                            "" if c is None else c.verdict]
+                w.writerow(out)
+    p = write_text_atomic(path, buf.getvalue())
+    log.info("wrote %s", p)
+    return p
+
+
+def field_chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str], *,
+                title: str | None = "where the laws along s break: noise, loads, contrast"
+                ) -> Path:
+    """The map of laws along s: per-cell EI error (top) and validation error (bottom), one
+    panel per condition (noise, number of calibration loads, profile contrast), methods as
+    rows; log colour scale, the value and the verdict in each cell (a failed criterion is
+    outlined, a loud failure hatched, a skipped cell grey). Written atomically.
+
+    Raises
+    ------
+    ValueError
+        No row of that map, or an unsupported extension.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import LogNorm
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
+    from rodlaw.viz import save_figure
+
+    p = Path(path)
+    if p.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise ValueError(f"path {str(p)!r}: use a .png, .svg or .pdf file")
+    methods, values, cells = field_map(rows)
+    if not methods:
+        raise ValueError("no row of the map of laws along s to chart")
+    dims = [d for d in FIELD_DIMENSIONS if values[d]]
+    widths = [max(len(values[d]), 1) for d in dims]
+    fig = Figure(figsize=(3.0 + 1.1 * sum(widths), 2.0 + 0.9 * len(methods)), dpi=150,
+                 layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, len(dims), squeeze=False, sharey=True,
+                        gridspec_kw={"width_ratios": widths})
+    metrics = (("per-cell", "per-cell EI: interior RMS relative"),
+               ("validation", "validation centerline RMS / L"))
+    cmap = _cmap("viridis")
+    labels = {"noise": "noise (h)", "loads": "calibration loads",
+              "contrast": "profile contrast"}
+    for row_i, (metric, label) in enumerate(metrics):
+        errs = [c.error for k, c in cells.items() if k[3] == metric and c.error is not None
+                and c.error > 0]
+        lo = min(errs) if errs else 1e-6
+        hi = max(errs) if errs else 1.0
+        if hi <= lo:
+            lo, hi = lo / 10, hi * 10
+        norm = LogNorm(vmin=lo, vmax=hi)
+        for col, dim in enumerate(dims):
+            ax = axes[row_i][col]
+            vals = values[dim]
+            grid = np.full((len(methods), len(vals)), np.nan)
+            for i, m in enumerate(methods):
+                for j, v in enumerate(vals):
+                    c = cells.get((m, dim, v, metric))
+                    if c is not None and c.error is not None and c.verdict != "skipped":
+                        grid[i, j] = max(c.error, lo)
+            im = ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, norm=norm, aspect="auto",
+                           interpolation="nearest")
+            for i, m in enumerate(methods):
+                for j, v in enumerate(vals):
+                    c = cells.get((m, dim, v, metric))
+                    if c is None or c.verdict == "skipped":
+                        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="0.9",
+                                               edgecolor="white", lw=1))
+                        ax.text(j, i, "skipped", ha="center", va="center", fontsize=6,
+                                color="0.45")
+                        continue
+                    if c.verdict == "loud":
+                        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="white",
+                                               edgecolor="#0072B2", hatch="///", lw=0.8))
+                    elif c.verdict in ("fail", "silent"):
+                        ax.add_patch(Rectangle((j - 0.45, i - 0.45), 0.9, 0.9, fill=False,
+                                               edgecolor="#D55E00", lw=2.0))
+                    value = "" if c.error is None else _fmt(c.error)
+                    if c.verdict == "loud":
+                        color = "#0072B2"
+                    elif c.error is None:
+                        color = "black"
+                    else:
+                        rgba = cmap(norm(max(c.error, lo)))
+                        dark = 0.299 * rgba[0] + 0.587 * rgba[1] + 0.114 * rgba[2] < 0.55
+                        color = "white" if dark else "black"
+                    ax.text(j, i, f"{value}\n{c.verdict}".strip(), ha="center", va="center",
+                            fontsize=6, color=color,
+                            fontweight="bold" if c.verdict != "pass" else "normal")
+            ax.set_xticks(range(len(vals)), vals)
+            ax.set_yticks(range(len(methods)), methods)
+            ax.tick_params(labelsize=7, length=0)
+            if row_i == 1:
+                ax.set_xlabel(labels[dim], fontsize=8)
+            ax.set_title(f"{label}: {dim}", fontsize=8)
+            for side in ax.spines.values():
+                side.set_visible(False)
+        fig.colorbar(im, ax=list(axes[row_i]), shrink=0.9, pad=0.01)
+    fig.supxlabel("verdicts: validation pass <= 0.1% of L, fail above, loud = a clear error; "
+                  "per-cell pass <= 3% RMS, flagged = above but said (cells not identified or "
+                  "a band covering the reference), silent = above and not said", fontsize=6,
+                  color="0.3")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return save_figure(fig, p, dpi=fig.dpi)
+
+
+def field_summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The summary's table of the map of laws along s: per method and condition,
+    ``per-cell error (verdict) / validation error (verdict)``."""
+    methods, values, cells = field_map(rows)
+    if not methods:
+        return []
+
+    def text(c: FieldCell | None) -> str:
+        if c is None or c.verdict == "skipped":
+            return "-"
+        value = "" if c.error is None else f"{c.error:.2g} "
+        mark = c.verdict if c.verdict == "pass" else f"**{c.verdict}**"
+        return f"{value}{mark}"
+
+    lines = ["Laws along s (two-type lattice; per-cell EI interior RMS relative / validation "
+             "centerline RMS / L, each with its verdict: validation pass <= 0.1% of L, fail "
+             "above, loud = a clear error; per-cell pass <= 3%, flagged = above but said, "
+             "silent = above and not said); also in `stability-fields.csv` and "
+             "`stability-fields.png`:", ""]
+    for dim in FIELD_DIMENSIONS:
+        if not values[dim]:
+            continue
+        lines += [f"| method \\ {dim} | " + " | ".join(values[dim]) + " |",
+                  "|---|" + "---|" * len(values[dim])]
+        for m in methods:
+            lines.append(f"| {m} | " + " | ".join(
+                f"{text(cells.get((m, dim, v, 'per-cell')))} / "
+                f"{text(cells.get((m, dim, v, 'validation')))}" for v in values[dim]) + " |")
+        lines.append("")
+    return lines

@@ -177,8 +177,12 @@ def identifiability(A: np.ndarray, w: np.ndarray, identify_tol: float, labels: l
     with np.errstate(divide="ignore"):
         inv = np.where(good, ev_max / np.where(good, ev, 1.0), 0.0)
     amp2 = (V * V) @ inv
-    in_null = ((V[:, ~good] ** 2).sum(axis=1) > 1e-12) if (~good).any() else np.zeros(
-        A.shape[1], dtype=bool)
+    # a parameter is not identified when most of it lies in the null space (squared
+    # projection above 1/2: a cell without samples, a tip cell whose moment vanishes); a null
+    # direction spread thinly over many cells (e.g. the alternation of cells that the
+    # stations do not separate) is left to the estimators' penalties, not declared for each
+    in_null = ((V[:, ~good] ** 2).sum(axis=1) > 0.5) if (~good).any() \
+        else np.zeros(A.shape[1], dtype=bool)
     amp = np.where(in_null | (ev_max <= 0), np.inf, np.sqrt(amp2))
     identified = amp <= 1.0 / identify_tol
     report = {"rank": rank, "n_parameters": int(A.shape[1]), "condition_number": cond,

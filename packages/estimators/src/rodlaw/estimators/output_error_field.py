@@ -50,9 +50,11 @@ import numpy as np
 from rodlaw.rod import (
     CollocationError,
     LinearLaw,
+    PiecewiseField,
     PiecewiseLaw,
     Rod,
     SensitivitySolution,
+    SeparableLaw,
     planar_sensitivity,
     vector3,
 )
@@ -64,8 +66,13 @@ log = logging.getLogger("rodlaw.estimators")
 _MIN_STATIONS = 5
 _GRID = tuple(range(-6, 1))  # decades of lambda_ref of the automatic penalty grid
 _MAX_DAMPING = 1e12
+_UNIT = LinearLaw(1.0)
 _START_XTOL = 1e-5  # the homogeneous start's step tolerance (log EI)
 _FTOL = 1e-8  # converged when Phi decreases by less than this fraction
+#: Initial damping of the automatic grid's fits: each starts from the converged homogeneous
+#: fit, where Gauss-Newton steps are good (measured: 10 % fewer forward solves than 1e-4, the
+#: same fields to the convergence tolerance).
+_GRID_DAMPING = 1e-6
 
 
 class OutputErrorConvergenceError(RuntimeError):
@@ -204,8 +211,10 @@ class _Model:
 
     def evaluate(self, p: np.ndarray, which: Sequence[int], adaptive: bool = False
                  ) -> tuple[list[np.ndarray], list[np.ndarray], list[SensitivitySolution]]:
-        law = PiecewiseLaw.linear(self.edges, np.exp(p))
-        rod = Rod(self.L, (law, law), LinearLaw(1.0))
+        # EI_i as a per-cell factor on a unit linear law: the same law as
+        # PiecewiseLaw.linear(edges, exp(p)), built without one LinearLaw per cell
+        law = SeparableLaw(PiecewiseField(self.edges, np.exp(p)), _UNIT)
+        rod = Rod(self.L, (law, law), _UNIT)
         res, jac, sols = [], [], []
         for k in which:
             d = self.data[k]
@@ -225,10 +234,11 @@ class _Model:
 
 
 def _lm(model: _Model, which: Sequence[int], p0: np.ndarray, lam: float, dtd: np.ndarray,
-        max_iter: int, xtol: float, basis: np.ndarray | None = None
+        max_iter: int, xtol: float, basis: np.ndarray | None = None, mu0: float = 1e-4
         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Levenberg-Marquardt on Phi; ``basis`` (m, k) restricts p = basis @ c (the start's
-    uniform fit). Returns p, the stacked residual, the stacked Jacobian and iterations."""
+    uniform fit); ``mu0`` is the initial damping (relative to the diagonal). Returns p, the
+    stacked residual, the stacked Jacobian and iterations."""
     def stacked(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
         r, j, sols = model.evaluate(p, which)
         return np.concatenate(r), np.vstack(j), sols
@@ -240,7 +250,7 @@ def _lm(model: _Model, which: Sequence[int], p0: np.ndarray, lam: float, dtd: np
     model.commit(which, sols)
     pen = b.T @ dtd @ b
     phi = float(r @ r + lam * (p @ dtd @ p))
-    mu, nu = 1e-4, 2.0  # damping and its growth on a rejected step (Nielsen's update)
+    mu, nu = mu0, 2.0  # damping and its growth on a rejected step (Nielsen's update)
     for it in range(1, max_iter + 1):
         j = jf @ b
         a = j.T @ j + lam * pen
@@ -424,7 +434,7 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
         offsets = np.cumsum([0] + [3 * d.s.size for d in data])
         p = p_h
         for lam in grid:
-            fit = _lm(model, everything, p, lam, dtd, max_iter, xtol)
+            fit = _lm(model, everything, p, lam, dtd, max_iter, xtol, mu0=_GRID_DAMPING)
             fits[lam] = fit
             if nl >= 3:
                 held = []

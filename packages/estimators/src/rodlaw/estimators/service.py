@@ -30,16 +30,22 @@ import numpy as np
 
 __all__ = ["DEFAULT_CANDIDATES", "DEFAULT_ODD", "DEFAULT_RULE", "FIELD_CANDIDATES",
            "KINK_MIN_SPAN", "KINK_MOMENT_TOL", "MIN_RELATIVE_STIFFNESS", "MIN_SHAPE_LOADS",
-           "RULES", "SHAPE_RULE", "FitReport", "fit_named", "law_check", "select",
+           "RULES", "SCENE_CANDIDATES", "SHAPE_RULE", "SHARED_CV_BLOCKS", "SHARED_CV_RULE",
+           "FitReport", "fit_named", "law_check", "pinned_options", "select",
+           "shared_cv_scores",
            "stiffness_at_zero"]
 
 #: Fit odd laws by default (the lattice's section is symmetric about both principal planes).
 DEFAULT_ODD = True
 #: The candidates of an automatic choice, in order (the built-in estimators).
 DEFAULT_CANDIDATES = ("sinusoidal", "polynomial", "spline", "ridge")
-#: The built-in estimators of laws that vary along s, psi(kappa, s) (X = (kappa, s)); not in
-#: :data:`DEFAULT_CANDIDATES` until the study selects by predicted shape (issue 15).
+#: The built-in estimators of laws that vary along s, psi(kappa, s) (X = (kappa, s)). They
+#: need the arc length of each sample, so ``rodlaw estimate`` (one shape, a homogeneous law)
+#: keeps :data:`DEFAULT_CANDIDATES`; a scene's default is :data:`SCENE_CANDIDATES`.
 FIELD_CANDIDATES = ("stiffness-field", "typed", "tensor")
+#: A scene's default candidates: the homogeneous four and the laws along s that need no cell
+#: types ("typed" is added where the scene's lattice has a sequence).
+SCENE_CANDIDATES = (*DEFAULT_CANDIDATES, "stiffness-field", "tensor")
 #: Selection rules: name -> the words written as ``selected.by``.
 RULES = {
     "smallest-cv": "smallest cross-validation error of its chosen basis (calibration data "
@@ -52,10 +58,24 @@ RULES = {
                      "calibration centerline predicted by the forward rod, RMS error / L at "
                      "the measured stations, mean over the held-out loads) is within one "
                      "standard error of the smallest",
+    "shared-cv-1se": "fewest effective parameters among the candidates whose cross-validation "
+                     "error on shared folds (the same folds for every candidate, homogeneous "
+                     "or along s: each calibration load held out in turn with two loads, "
+                     "contiguous blocks of samples along s with one; each candidate refitted "
+                     "on the rest at the size it chose on all the samples (its number of "
+                     "terms, knots, penalty or basis held, its coefficients refitted); every "
+                     "held-out sample scored, extrapolation included; weighted RMS moment "
+                     "error relative to the RMS moment, mean over the folds) is within one "
+                     "standard error of the smallest",
 }
 #: The rule that selects by predicted shape (it needs per-candidate ``shape_scores``), and the
 #: fewest calibration loads it is used with (one held out, at least two left to fit on).
 SHAPE_RULE, MIN_SHAPE_LOADS = "loo-shape-1se", 3
+#: The rule of fewer calibration loads (:func:`shared_cv_scores` gives its scores), and the
+#: number of contiguous blocks along s it holds out in turn with a single load.
+SHARED_CV_RULE, SHARED_CV_BLOCKS = "shared-cv-1se", 5
+_SCORED_RULES = {SHAPE_RULE: "leave-one-load-out shape error",
+                 SHARED_CV_RULE: "cross-validation error on shared folds"}
 #: The rule every command uses unless told otherwise.
 DEFAULT_RULE = "smallest-cv"
 _FALLBACK_BY = "smallest law RMS residual on the calibration samples (no CV error available)"
@@ -404,12 +424,12 @@ def select(reports: Mapping[str, FitReport | Mapping[str, Any] | None], *,
     exclusions = exclusions or {}
     names = list(order) if order is not None else list(
         dict.fromkeys([*reports, *exclusions]))
-    if rule == SHAPE_RULE:
+    if rule in _SCORED_RULES:
         if shape_scores is None:
-            raise ValueError(f"rule {SHAPE_RULE!r} needs shape_scores (per candidate its "
-                             "leave-one-load-out shape error); give them, or use rule "
+            raise ValueError(f"rule {rule!r} needs shape_scores (per candidate its "
+                             f"{_SCORED_RULES[rule]}); give them, or use rule "
                              f"{DEFAULT_RULE!r}")
-        return _select_by_shape(reports, exclusions, names, shape_scores)
+        return _select_by_shape(reports, exclusions, names, shape_scores, rule)
     eligible = [n for n in names if reports.get(n) is not None and not exclusions.get(n)]
     use_cv = any(_finite_or_none(_field(reports[n], "cv_error")) is not None  # type: ignore
                  for n in eligible)
@@ -443,9 +463,13 @@ def select(reports: Mapping[str, FitReport | Mapping[str, Any] | None], *,
 
 def _select_by_shape(reports: Mapping[str, FitReport | Mapping[str, Any] | None],
                      exclusions: Mapping[str, Sequence[str]], names: list[str],
-                     scores: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
-    """:data:`SHAPE_RULE`: the fewest effective parameters within one standard error (that of
-    the best candidate's mean) of the smallest leave-one-load-out shape error; ties by score."""
+                     scores: Mapping[str, Mapping[str, Any]], rule: str = SHAPE_RULE
+                     ) -> dict[str, Any]:
+    """:data:`SHAPE_RULE` or :data:`SHARED_CV_RULE`: the fewest effective parameters within
+    one standard error (that of the best candidate's mean) of the smallest score (the
+    leave-one-load-out shape error, or the CV error on shared folds); ties by score."""
+    what = _SCORED_RULES[rule]
+    unit = " of L" if rule == SHAPE_RULE else ""
     candidates = []
     for n in names:
         rep, sc = reports.get(n), dict(scores.get(n) or {})
@@ -456,17 +480,17 @@ def _select_by_shape(reports: Mapping[str, FitReport | Mapping[str, Any] | None]
         if not why and sc.get("excluded"):
             why.append(str(sc["excluded"]))
         if not why and score is None:
-            why.append("no leave-one-load-out shape error (the selection rule needs one)")
+            why.append(f"no {what} (the selection rule needs one)")
         candidates.append({"estimator": n, "chosen": _field(rep, "chosen") if rep is not None
                            else None, "score": score,
                            "score_std_error": _finite_or_none(sc.get("std_error")),
                            "effective_parameters": _finite_or_none(
                                sc.get("effective_parameters")),
                            "excluded": "; ".join(why) or None, "within_one_se": False})
-    by = RULES[SHAPE_RULE]
+    by = RULES[rule]
     ok = [c for c in candidates if c["excluded"] is None]
     if not ok:
-        return {"estimator": None, "chosen": "none", "by": by, "rule": SHAPE_RULE,
+        return {"estimator": None, "chosen": "none", "by": by, "rule": rule,
                 "score": None, "candidates": candidates,
                 "note": "every candidate was excluded (see candidates[].excluded)"}
     best = min(ok, key=lambda c: c["score"])
@@ -483,13 +507,150 @@ def _select_by_shape(reports: Mapping[str, FitReport | Mapping[str, Any] | None]
     others = [c["estimator"] for c in within if c is not win]
     why = (f"{win['estimator']} has {_count(win['effective_parameters'])} effective "
            f"parameters, the fewest among the {len(within)} candidate(s) whose "
-           f"leave-one-load-out shape error is within one standard error of the smallest "
+           f"{what} is within one standard error of the smallest "
            f"({best['estimator']}: {best['score']:.4g} + {best['score_std_error'] or 0.0:.3g}"
-           f" = {threshold:.4g} of L)"
+           f" = {threshold:.4g}{unit})"
            + (f"; also within: {', '.join(others)}" if others else "")
-           + f"; its own error is {win['score']:.4g} of L")
+           + f"; its own error is {win['score']:.4g}{unit}")
     return {"estimator": win["estimator"], "chosen": win["chosen"], "by": by,
-            "rule": SHAPE_RULE, "score": win["score"], "why": why, "candidates": candidates}
+            "rule": rule, "score": win["score"], "why": why, "candidates": candidates}
+
+
+def shared_cv_scores(reports: Mapping[str, FitReport | None], samples: Any, *,
+                     blocks: int = SHARED_CV_BLOCKS) -> dict[str, dict[str, Any]]:
+    """Per candidate, its cross-validation error on folds shared by every candidate.
+
+    The scores of :data:`SHARED_CV_RULE`, the rule of fewer than :data:`MIN_SHAPE_LOADS`
+    calibration loads: each estimator's own CV is not comparable across families (its folds
+    and its scoring of extrapolated samples differ), so every candidate is refitted on the
+    same training folds and scored on the same held-out samples. With two or more load cases
+    each is held out in turn; with one, ``blocks`` contiguous blocks of its samples along s.
+    A candidate is a family at the size it chose on all the samples (:func:`pinned_options`:
+    its number of terms, knots, penalty or tensor basis held; a plugin's own selection runs
+    again), so each refit changes only coefficients: a training fold of one load whose
+    curvature barely varies (a pure moment) cannot make a family pick a size that the full
+    data do not support. Every held-out sample is scored, extrapolation included (the
+    question is how well the law predicts what it did not see). The fold error is the
+    weighted RMS of the predicted moment's error, relative to the weighted RMS moment of all
+    samples.
+
+    Parameters
+    ----------
+    reports : mapping of str to FitReport or None
+        Each candidate fitted to all ``samples`` (:func:`fit_named`); None: its fit failed (not
+        scored).
+    samples : LawSamples or sequence of LawSamples
+        The samples the reports were fitted to, one per load case.
+    blocks : int
+        Blocks along s with a single load case (>= 2, default :data:`SHARED_CV_BLOCKS`).
+
+    Returns
+    -------
+    dict of str to dict
+        ``{"score", "std_error", "effective_parameters", "excluded", "folds", "scheme"}``:
+        the mean fold error and its standard error (``std(ddof=1) / sqrt(K)``), the effective
+        number of parameters of the full fit (``n_effective_parameters_``, else its
+        coefficient count), why it has no score (None: it has one), each fold's error, and
+        the folds in words.
+
+    Raises
+    ------
+    ValueError
+        ``blocks`` is not an integer >= 2, or fewer samples than folds.
+    """
+    from .base import from_samples
+    from .registry import create
+
+    if isinstance(blocks, bool) or not isinstance(blocks, int) or blocks < 2:
+        raise ValueError(f"blocks must be an integer >= 2, got {blocks!r}")
+    X, y, w, groups, s = from_samples(samples)
+    if np.unique(groups).size >= 2:
+        tests = [np.flatnonzero(groups == g) for g in np.unique(groups)]
+        scheme = f"each of the {len(tests)} load cases held out in turn"
+    else:
+        if y.size < 2 * blocks:
+            raise ValueError(f"{y.size} samples cannot make {blocks} blocks along s of at "
+                             "least 2 samples each; give more stations or fewer blocks")
+        tests = np.array_split(np.argsort(s, kind="stable"), blocks)
+        scheme = f"{blocks} contiguous blocks of samples along s held out in turn (one load)"
+    q_scale = float(np.sqrt(np.sum(w * y * y) / np.sum(w)))
+    out: dict[str, dict[str, Any]] = {}
+    for name, rep in reports.items():
+        entry: dict[str, Any] = {"score": None, "std_error": None, "effective_parameters": None,
+                                 "excluded": None, "folds": [], "scheme": scheme}
+        out[name] = entry
+        if rep is None:
+            entry["excluded"] = "not fitted"
+            continue
+        n_eff = getattr(rep.estimator, "n_effective_parameters_", None)
+        entry["effective_parameters"] = float(n_eff if n_eff is not None
+                                              else rep.n_coefficients)
+        field_law = tuple(getattr(rep.estimator, "columns", ())) == ("kappa", "s")
+        XX = np.column_stack([X, s]) if field_law else X
+        for k, test in enumerate(tests):
+            train = np.setdiff1d(np.arange(y.size), test, assume_unique=True)
+            est = create(name, **pinned_options(name, rep))
+            try:
+                est.fit(XX[train], y[train], sample_weight=w[train], groups=groups[train],
+                        s=s[train])
+                pred = np.asarray(est.predict(XX[test]), dtype=float)
+            except (ValueError, RuntimeError, ArithmeticError) as exc:
+                entry["excluded"] = (f"its refit without fold {k + 1} ({scheme}) failed: "
+                                     f"{type(exc).__name__}: {str(exc)[:200]}")
+                break
+            wt = w[test]
+            err = float(np.sqrt(np.sum(wt * (pred - y[test]) ** 2) / np.sum(wt))) / q_scale
+            if not math.isfinite(err):
+                entry["excluded"] = f"its prediction of fold {k + 1} ({scheme}) is not finite"
+                break
+            entry["folds"].append(err)
+        if entry["excluded"] is None:
+            e = np.asarray(entry["folds"], dtype=float)
+            entry["score"] = float(e.mean())
+            entry["std_error"] = float(e.std(ddof=1) / math.sqrt(e.size))
+    return out
+
+
+def pinned_options(name: str, report: FitReport) -> dict[str, Any]:
+    """The factory options of ``name`` that refit its fitted estimator at the size it chose.
+
+    The fitted size of each built-in family: sinusoidal ``n_terms``, polynomial ``degree``,
+    spline ``degree`` and ``n_knots``, ridge and stiffness-field ``alpha`` (stiffness-field
+    also ``cubic=False`` when the cubic correction was not kept), tensor ``n_s`` and
+    ``n_kappa``; typed has no size. Options the factory does not take are left out (a plugin
+    keeps its own selection).
+
+    Parameters
+    ----------
+    name : str
+        The registered estimator name.
+    report : FitReport
+        Its fit on all the samples.
+
+    Returns
+    -------
+    dict
+        ``report.options`` with the size options added.
+    """
+    from .registry import get
+
+    est = report.estimator
+    size: dict[str, Any] = {}
+    if hasattr(est, "n_s_") and hasattr(est, "n_kappa_"):
+        size = {"n_s": int(est.n_s_), "n_kappa": int(est.n_kappa_)}
+    elif hasattr(est, "knots_") and hasattr(est, "degree_"):
+        size = {"degree": int(est.degree_), "n_knots": int(est.n_knots_)}
+    elif hasattr(est, "alpha_"):
+        size = {"alpha": float(est.alpha_)}
+        if getattr(est, "cubic_", 0.0) is None:
+            size["cubic"] = False
+    elif getattr(type(est), "_complexity_name", None) and hasattr(est, "complexity_"):
+        size = {type(est)._complexity_name: est.complexity_}
+    try:
+        accepted = set(inspect.signature(get(name).factory).parameters)
+    except (TypeError, ValueError):  # pragma: no cover - no introspectable signature
+        accepted = set()
+    return {**report.options, **{k: v for k, v in size.items() if k in accepted}}
 
 
 def _count(value: float | None) -> str:

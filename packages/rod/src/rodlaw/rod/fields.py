@@ -364,6 +364,8 @@ def scaled_law(law: Law, factor: float) -> Law:
 
 
 def _homogeneous(law: Any, name: str) -> Law:
+    if type(law) is LinearLaw:  # checked by its own constructor (the fits' hot path)
+        return law
     from .laws import check_law
 
     if is_field_law(law):

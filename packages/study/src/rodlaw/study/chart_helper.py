@@ -30,14 +30,20 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ChartWorker", "TabulatedFit", "centerline_jobs", "draw", "law_job", "profile_job",
-           "serve", "tabulate"]
+__all__ = ["PSI_HEATMAP_ESTIMATORS", "ChartWorker", "TabulatedField", "TabulatedFit",
+           "centerline_jobs", "draw", "heatmap_job", "law_job", "profile_job", "serve",
+           "tabulate", "tabulate_field"]
 
 log = logging.getLogger("rodlaw.study")
 
 _BAND_LEVEL = 0.95
 _GRID = 2001
 _TIMEOUT = 300.0
+#: The estimators whose law psi(kappa, s) the study draws as a heat map, ``psi-heatmap.png``
+#: (the general one: a law both nonlinear and non-homogeneous; the separable laws' EI(s) is
+#: their stiffness-profile chart), when the scene fits one.
+PSI_HEATMAP_ESTIMATORS = ("tensor",)
+_FIELD_GRID = (241, 161)  # nodes of the tabulated psi(kappa, s) along s and along kappa
 
 
 @dataclass(frozen=True)
@@ -95,17 +101,65 @@ def tabulate(est: Any, lo: float, hi: float) -> TabulatedFit:
                         str(getattr(est, "selection_", "")))
 
 
+@dataclass(frozen=True)
+class TabulatedField:
+    """A law along s as the heat map sees it: psi(kappa, s) tabulated on a grid.
+
+    Attributes
+    ----------
+    kappa : ndarray of shape (m,)
+        Increasing curvatures (1/length).
+    s : ndarray of shape (n,)
+        Increasing arc lengths (length).
+    table : ndarray of shape (m, n)
+        ``psi(kappa_i, s_j)`` (force x length).
+    """
+
+    kappa: np.ndarray
+    s: np.ndarray
+    table: np.ndarray
+    homogeneous = False  # a law along s (rodlaw.rod.is_field_law)
+
+    def moment(self, kappa: Any, s: Any) -> np.ndarray:
+        """psi at ``(kappa, s)`` (bilinear in the table, clamped to it), shape of the inputs
+        broadcast."""
+        k, sv = np.broadcast_arrays(np.asarray(kappa, dtype=float), np.asarray(s, dtype=float))
+        i = np.clip(np.searchsorted(self.kappa, k, side="right") - 1, 0, self.kappa.size - 2)
+        j = np.clip(np.searchsorted(self.s, sv, side="right") - 1, 0, self.s.size - 2)
+        u = np.clip((k - self.kappa[i]) / (self.kappa[i + 1] - self.kappa[i]), 0.0, 1.0)
+        v = np.clip((sv - self.s[j]) / (self.s[j + 1] - self.s[j]), 0.0, 1.0)
+        t = self.table
+        return ((1 - u) * ((1 - v) * t[i, j] + v * t[i, j + 1])
+                + u * ((1 - v) * t[i + 1, j] + v * t[i + 1, j + 1]))
+
+
+def tabulate_field(est: Any, s_range: tuple[float, float], kappa_range: tuple[float, float],
+                   nodes: tuple[int, int] = _FIELD_GRID) -> TabulatedField:
+    """Tabulate a fitted estimator of X = (kappa, s) on a grid of ``nodes`` (along s, along
+    kappa) over the two ranges."""
+    s = np.linspace(*s_range, nodes[0])
+    k = np.linspace(*kappa_range, nodes[1])
+    kk, ss = np.meshgrid(k, s, indexing="ij")
+    q = np.asarray(est.predict(np.column_stack([kk.ravel(), ss.ravel()])), dtype=float)
+    return TabulatedField(k, s, q.reshape(kk.shape))
+
+
 def draw(jobs: Sequence[tuple[str, dict[str, Any]]], *, clear: bool = True) -> list[str]:
-    """Draw chart jobs ``("law" | "centerline" | "profile", kwargs of law_chart /
-    centerline_chart / stiffness_profile_chart)``.
+    """Draw chart jobs ``("law" | "centerline" | "profile" | "heatmap", kwargs of law_chart /
+    centerline_chart / stiffness_profile_chart / law_heatmap_chart)``.
 
     ``clear`` frees each figure at once (the helper process, which exits after its few charts,
     skips it: 0.02 s a chart).
     """
-    from rodlaw.viz import centerline_chart, law_chart, stiffness_profile_chart
+    from rodlaw.viz import (
+        centerline_chart,
+        law_chart,
+        law_heatmap_chart,
+        stiffness_profile_chart,
+    )
 
     charts = {"law": law_chart, "centerline": centerline_chart,
-              "profile": stiffness_profile_chart}
+              "profile": stiffness_profile_chart, "heatmap": law_heatmap_chart}
     written = []
     for kind, kwargs in jobs:
         fn = charts[kind]
@@ -141,6 +195,55 @@ def _warm_up() -> None:
     fig.savefig(io.BytesIO(), format="png")
 
 
+def _draw_batch(jobs: Sequence[tuple[str, dict[str, Any]]],
+                children: list[tuple[int, int, str]]) -> list[str]:  # pragma: no cover
+    """Draw a batch of chart jobs in the helper: the first here, each other one in a forked
+    child (matplotlib already loaded), which the batches that follow do not wait for.
+
+    The study sends its last charts (one per validation load) as one batch after the
+    validation, then waits for them: drawn side by side on the cores the study no longer
+    uses. Without ``os.fork`` (or for one job) all are drawn here. The children's files and
+    failures are collected by :func:`_reap`.
+    """
+    jobs = list(jobs)
+    if len(jobs) < 2 or not hasattr(os, "fork") or (os.cpu_count() or 1) < 2:
+        return draw(jobs, clear=False)
+    for job in jobs[1:]:
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: draw, report a failure on the pipe, exit at once
+            os.close(read)
+            code = 0
+            try:
+                draw([job], clear=False)
+            except BaseException as exc:
+                os.write(write, (f"{type(exc).__name__}: {exc}\n"
+                                 f"{traceback.format_exc()}").encode("utf-8", "replace"))
+                code = 1
+            os.close(write)
+            os._exit(code)
+        os.close(write)
+        children.append((pid, read, str(job[1]["path"])))
+    return draw(jobs[:1], clear=False)
+
+
+def _reap(children: list[tuple[int, int, str]]) -> list[str]:  # pragma: no cover
+    """Wait for the forked chart children; their files, or RuntimeError naming a failure."""
+    files, errors = [], []
+    for pid, read, path in children:
+        with os.fdopen(read, "rb") as fh:
+            message = fh.read().decode("utf-8", "replace")
+        _, status = os.waitpid(pid, 0)
+        if status == 0:
+            files.append(path)
+        else:
+            errors.append(message or f"{path}: the drawing process ended with status {status}")
+    children.clear()
+    if errors:
+        raise RuntimeError("; ".join(errors))
+    return files
+
+
 def serve(*, exit_process: bool = True) -> None:  # pragma: no cover - the helper process
     """The helper process: import matplotlib, read the jobs, draw them, report in JSON.
 
@@ -153,6 +256,7 @@ def serve(*, exit_process: bool = True) -> None:  # pragma: no cover - the helpe
         _warm_up()  # matplotlib, fonts and the first draw, while the study computes
         ready = time.perf_counter() - start
         files: list[str] = []
+        children: list[tuple[int, int, str]] = []
         drawing = 0.0
         while True:  # one pickled job list per message, until the study closes stdin
             try:
@@ -160,8 +264,11 @@ def serve(*, exit_process: bool = True) -> None:  # pragma: no cover - the helpe
             except EOFError:
                 break
             t0 = time.perf_counter()
-            files += draw(jobs, clear=False)
+            files += _draw_batch(jobs, children)
             drawing += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        files += _reap(children)
+        drawing += time.perf_counter() - t0
         reply = {"ok": True, "files": files, "import_seconds": ready,
                  "draw_seconds": drawing}
     except BaseException as exc:  # reported to the study, which raises
@@ -308,7 +415,8 @@ def profile_job(study: Any, tmp: Path) -> tuple[str, dict[str, Any]] | None:
     """The chart of EI(s), ``stiffness-profile.png``, as plain data: each estimator's
     ``stiffness_profile`` against the reference ``EI_interior_homogeneous * profile`` (the
     homogeneous lattice's interior section law times each cell's factor; and the lattice's
-    section law per cut where the metrics have it). None: the scene's lattice does not vary
+    section law per cut where the metrics have it, with the spread of the calibration loads'
+    secants as error bars). None: the scene's lattice does not vary
     along s (no ``reference.profile``) or no estimator has a profile."""
     metrics = study.metrics
     ref = metrics.get("reference", {})
@@ -320,11 +428,68 @@ def profile_job(study: Any, tmp: Path) -> tuple[str, dict[str, Any]] | None:
     edges = np.linspace(0.0, float(study.calibration.length), factors.size + 1)
     ei = float(ref.get("EI_interior_homogeneous", ref["EI_interior"]))
     reference = {"s": 0.5 * (edges[:-1] + edges[1:]), "EI": ei * factors}
-    cuts = ref.get("section_law_per_cut")
+    section_law = _per_cut(ref.get("section_law_per_cut"))
     return ("profile", {
-        "profiles": profiles, "reference": reference,
-        "section_law": ({"s": cuts["s"], "EI": cuts["EI"]} if cuts else None),
+        "profiles": profiles, "reference": reference, "section_law": section_law,
         "selected": metrics.get("selected", {}).get("estimator"),
         "path": str((tmp / "stiffness-profile.png").resolve()),
         "title": f"{study.scene.name}: EI(s) per estimator (bands shaded) against the "
-                 f"homogeneous lattice's EI_interior = {ei:.5g} x the profile (dashed)"})
+                 f"homogeneous lattice's EI_interior = {ei:.5g} x the profile (dashed)"
+                 + ("; dots: the lattice's section law per cut" if section_law else "")})
+
+
+def _per_cut(cuts: dict[str, Any] | None) -> dict[str, np.ndarray] | None:
+    """The section law per cut as the EI(s) chart draws it: the cuts that some calibration
+    load bends (a finite EI_cut), with the spread of their loads' secants where it is finite.
+    None: not in the metrics, or no cut is bent."""
+    if not cuts:
+        return None
+    s = np.asarray(cuts["s"], dtype=float)
+    ei = np.asarray([np.nan if v is None else v for v in cuts["EI"]], dtype=float)
+    ok = np.isfinite(ei)
+    if not np.any(ok):
+        return None
+    out = {"s": s[ok], "EI": ei[ok]}
+    spread = cuts.get("spread")
+    if spread is not None:
+        band = np.asarray([[np.nan if v is None else v for v in row] for row in spread],
+                          dtype=float)[ok]
+        if band.shape == (int(np.sum(ok)), 2) and np.all(np.isfinite(band)):
+            out["band"] = band
+    return out
+
+
+def heatmap_job(cal: Any, fits: Any, tmp: Path) -> tuple[str, dict[str, Any]] | None:
+    """The heat map of psi(kappa, s), ``psi-heatmap.png``, as plain data (a
+    :class:`~rodlaw.study.pipeline.Calibration` and its :class:`~rodlaw.study.pipeline.Fits`:
+    like the law chart, it can be drawn while the study validates): the first fitted
+    estimator of :data:`PSI_HEATMAP_ESTIMATORS` (the tensor law), tabulated over the rod and
+    its fitted curvature range (10% beyond it on each side), relative to the homogeneous
+    linear law of the lattice's interior section law (``EI_interior_homogeneous`` where the
+    lattice varies along s, else ``EI_interior``), with the calibration samples it was fitted
+    on (weight > 0). None: the scene fits none of them."""
+    name = next((n for n in PSI_HEATMAP_ESTIMATORS if n in fits.estimators), None)
+    if name is None:
+        return None
+    est = fits.estimators[name][cal.primary]
+    ref = cal.reference
+    ei = float(ref.get("EI_interior_homogeneous", ref["EI_interior"]))
+    lo, hi = (float(v) for v in np.ravel(np.asarray(est.domain_, dtype=float))[:2])
+    pad = 0.1 * max(hi - lo, 1e-12)
+    s_range, k_range = (0.0, float(cal.length)), (lo - pad, hi + pad)
+    loads = [i for i, inv in enumerate(cal.inverses) if cal.primary in inv.axes]
+    samples = {}
+    for i, smp in zip(loads, cal.samples[cal.primary], strict=True):
+        keep = np.asarray(smp.weight, dtype=float) > 0
+        if np.any(keep):
+            samples[f"calibration {i + 1}"] = (np.asarray(smp.kappa, dtype=float)[keep],
+                                               np.asarray(smp.s, dtype=float)[keep])
+    axis_name = "a2" if cal.primary == "bend2" else "a1"
+    return ("heatmap", {
+        "law": tabulate_field(est, s_range, k_range), "s_range": s_range,
+        "kappa_range": k_range, "reference": ei, "samples": samples or None,
+        "fitted_range": (lo, hi), "path": str((tmp / "psi-heatmap.png").resolve()),
+        "title": f"{cal.scene.name}: the {name} law psi(kappa, s) about {axis_name} "
+                 f"({getattr(est, 'complexity_', '')}) relative to the homogeneous linear law "
+                 f"EI_ref kappa, EI_ref = {ei:.5g} (the lattice's interior section law); "
+                 "points: the calibration samples"})

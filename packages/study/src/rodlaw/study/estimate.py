@@ -249,8 +249,10 @@ def _fit_one(name: str, samples: Any) -> tuple[Any, list[str], dict[str, Any]]:
 def _fit_and_select(names: list[str], samples: Any, label: str, notes: list[str],
                     sources: dict[str, str], given: bool
                     ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
-    """Fit the candidates and select one (:func:`rodlaw.estimators.select`, its default
-    rule, as ``rodlaw study``): (selected, candidates, fitted estimators)."""
+    """Fit the candidates and select one (:func:`rodlaw.estimators.select` by the CV error
+    on shared folds, :data:`rodlaw.estimators.SHARED_CV_RULE`, as ``rodlaw study`` with fewer
+    than three calibration loads; its default rule when the samples cannot make those folds):
+    (selected, candidates, fitted estimators)."""
     from rodlaw.estimators import DEFAULT_RULE, from_samples, select
 
     X, y, _, _, _ = from_samples(samples)
@@ -282,7 +284,9 @@ def _fit_and_select(names: list[str], samples: Any, label: str, notes: list[str]
                                     "score": rep.cv_error,
                                     "excluded": candidates[name]["excluded"]}]}
     else:
-        selected = select(reports, rule=DEFAULT_RULE, exclusions=exclusions, order=names)
+        selected = _select_shared(reports, exclusions, names, samples, notes)
+        if selected is None:
+            selected = select(reports, rule=DEFAULT_RULE, exclusions=exclusions, order=names)
         if selected["estimator"] is None:  # every law has a defect: choose among them all
             failed = {n: w for n, w in exclusions.items() if n not in reports}
             fallback = select(reports, rule=DEFAULT_RULE, exclusions=failed, order=names)
@@ -291,6 +295,26 @@ def _fit_and_select(names: list[str], samples: Any, label: str, notes: list[str]
                                 "the rule chose among all that fitted; the law is unphysical "
                                 "(see warnings)"}
     return selected, candidates, {n: r.estimator for n, r in reports.items()}
+
+
+def _select_shared(reports: dict[str, Any], exclusions: dict[str, list[str]],
+                   names: list[str], samples: Any, notes: list[str]) -> dict[str, Any] | None:
+    """:data:`rodlaw.estimators.SHARED_CV_RULE` among the candidates not excluded (None: the
+    samples cannot make the shared folds; ``notes`` says why)."""
+    from rodlaw.estimators import SHARED_CV_RULE, select, shared_cv_scores
+
+    scored = {n: r for n, r in reports.items() if not exclusions.get(n)}
+    with warnings.catch_warnings():  # refits on part of the samples: their own warnings
+        warnings.simplefilter("ignore")
+        try:
+            scores = shared_cv_scores(scored, samples)
+        except ValueError as exc:
+            notes.append(f"the cross-validation on shared folds was not used: {exc}")
+            return None
+    selected = select(reports, rule=SHARED_CV_RULE, exclusions=exclusions, order=names,
+                      shape_scores=scores)
+    selected["scheme"] = next(iter(scores.values()), {}).get("scheme")
+    return selected
 
 
 def _model_name(inv: Any) -> str:

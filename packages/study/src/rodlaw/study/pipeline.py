@@ -56,7 +56,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,7 +69,7 @@ from rodlaw.viz import centerline_error
 from .scene import LoadSpec, Scene, SceneError, load_scene
 
 __all__ = ["EXCLUDED_ATOL", "EXCLUDED_METHOD", "EXCLUDED_RTOL", "LOO_MIN_CURVATURE_FRACTION",
-           "MAX_CENTERLINE_STRETCH", "ROD_ATOL", "ROD_RTOL", "Calibration",
+           "MAX_CENTERLINE_STRETCH", "OUTPUT_ERROR", "ROD_ATOL", "ROD_RTOL", "Calibration",
            "CalibrationShapeError", "Fits", "GroundTruth", "Measured", "Study",
            "StudyConvergenceError", "StudyResult", "Timer", "Validation", "calibrate",
            "compute_study", "fit", "ground_truth", "run_study", "select_estimator",
@@ -101,6 +101,9 @@ ROD_RTOL, ROD_ATOL = 1e-8, 1e-10
 #: (the shooting needs an invertible law) and the integrator gives up sooner. Its row says that
 #: it failed, and that the effort was bounded and why (``effort``).
 EXCLUDED_METHOD, EXCLUDED_RTOL, EXCLUDED_ATOL = "shooting", 1e-6, 1e-8
+#: The name of the output-error law among the selection's candidates (``selected.estimator``
+#: may be it; its validation is ``metrics["output_error"]["validation"]``).
+OUTPUT_ERROR = "output-error"
 #: The selection by leave-one-load-out shape error needs every fitted bending law calibrated
 #: without each load in turn: the other loads' largest |curvature| about each fitted axis must
 #: reach this fraction of all the loads' (else the selection keeps the default rule and
@@ -416,11 +419,7 @@ def _output_error(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
     if why is not None:
         entry.update({"run": False, "note": why})
         return None, entry
-    from rodlaw.estimators import fit_output_error
-
-    fit = fit_output_error(family, [(m.s, m.points) for m in measured],
-                           [(m.force, m.moment) for m in measured],
-                           samples=[inv.planar for inv in cal.inverses])
+    fit = _fit_output_error(family, measured, cal.inverses)
     ei0 = float(np.asarray(fit.law.stiffness(np.zeros(1)), dtype=float)[0])
     entry.update({
         "run": True, "params": [float(v) for v in fit.params], "stiffness_at_zero": ei0,
@@ -431,6 +430,17 @@ def _output_error(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
     if not fit.success:
         log.error("output-error estimation (%s) did not converge: %s", family, fit.message)
     return fit, entry
+
+
+def _fit_output_error(family: str, measured: Sequence[Measured], inverses: Sequence[Any]
+                      ) -> Any:
+    """:func:`rodlaw.estimators.fit_output_error` on these measured shapes (and the inverse's
+    samples of each, its starting point)."""
+    from rodlaw.estimators import fit_output_error
+
+    return fit_output_error(family, [(m.s, m.points) for m in measured],
+                            [(m.force, m.moment) for m in measured],
+                            samples=[inv.planar for inv in inverses])
 
 
 # ----------------------------------------------------------------------------- 5: validate
@@ -609,6 +619,62 @@ def _section_law_error(est: Any, sections: list[Any], axis: str, cells: int) -> 
     return _rms(np.concatenate(diffs))
 
 
+#: A calibration load informs the per-cut section law at a cut where its section-frame
+#: curvature there is at least this fraction of the largest over the loads (a load near its
+#: curvature's sign change, or near the free end of a tip shear, gives a secant q / kappa of
+#: two small numbers; its weight in the least squares is below this fraction squared).
+_CUT_INFORMATIVE = 0.1
+
+
+def _per_cut_axis(sections: list[Any], j: int) -> dict[str, Any]:
+    """The section law of every cut about body axis ``j``: the least-squares stiffness
+    ``EI_cut = sum_k kappa_k q_k / sum_k kappa_k^2`` over the calibration loads k, the range
+    of the informative loads' secants ``q_k / kappa_k`` and the relative misfit of the line."""
+    kap = np.stack([np.asarray(k, float)[:, j] for _, k, _ in sections])  # (loads, cuts)
+    mom = np.stack([np.asarray(q, float)[:, j] for _, _, q in sections])
+    kk = np.sum(kap * kap, axis=0)
+    bent = kk > 0.0
+    ei = np.full(kap.shape[1], np.nan)
+    ei[bent] = np.sum(kap * mom, axis=0)[bent] / kk[bent]
+    top = np.max(np.abs(kap), axis=0)
+    informative = bent & (np.abs(kap) >= _CUT_INFORMATIVE * top)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        secant = np.where(informative, mom / np.where(informative, kap, 1.0), np.nan)
+        qq = np.sum(mom * mom, axis=0)
+        misfit = np.sqrt(np.sum((mom - ei * kap) ** 2, axis=0) / qq)
+    lo = np.where(bent, np.nanmin(np.where(informative, secant, np.inf), axis=0), np.nan)
+    hi = np.where(bent, np.nanmax(np.where(informative, secant, -np.inf), axis=0), np.nan)
+    return {"EI": ei.tolist(), "spread": np.column_stack([lo, hi]).tolist(),
+            "relative_residual": np.where(bent & (qq > 0), misfit, np.nan).tolist(),
+            "informative_loads": np.sum(informative, axis=0).astype(int).tolist(),
+            "kappa": kap.tolist(), "moment": mom.tolist()}
+
+
+def _section_law_per_cut(sections: list[Any], axes: list[str], primary: str) -> dict[str, Any]:
+    """``reference.section_law_per_cut``: the lattice's own section law at each cut (cell
+    midpoint), from the section-frame curvature and the section-resultant moment of every
+    calibration load (``sections``: ``(s_mid, curvature, moment_body)`` of each); its keys
+    ``s``, ``EI``, ... are those of the primary bending axis, ``axes`` holds every fitted
+    bending axis where there are more than one."""
+    bending = [primary] + [a for a in axes if a not in (primary, "twist")]
+    per_axis = {a: _per_cut_axis(sections, _AXIS_INDEX[a]) for a in bending}
+    out: dict[str, Any] = {"s": [float(v) for v in sections[0][0]], "axis": primary,
+                           **per_axis[primary]}
+    if len(per_axis) > 1:
+        out["axes"] = per_axis
+    out["note"] = (
+        "a reference, not the target: per cut, EI is the least-squares slope of the section "
+        "moment on the section-frame curvature over the calibration loads (kappa and moment: "
+        "one row per load), spread the range of the secants moment / kappa of the loads "
+        f"whose curvature there is at least {_CUT_INFORMATIVE:g} of the largest "
+        "(informative_loads), relative_residual the misfit of the line, sqrt(sum (q - EI "
+        "kappa)^2 / sum q^2). What counts is the centerline prediction: the section-frame "
+        "law is not the law that best predicts the centerline (issue 15: the exact per-cut "
+        "law of the homogeneous paper lattice predicts its case 2 to 0.105% of L, the best "
+        "uniform law to 0.030%)")
+    return out
+
+
 # ----------------------------------------------------------------------------- the steps
 @dataclass(frozen=True)
 class Calibration:
@@ -683,6 +749,11 @@ class Fits:
         ``shape_scores`` of :func:`rodlaw.estimators.select`); None with fewer loads, or when
         ``shape_rule_note`` says why the rule cannot be used (a load that alone calibrates an
         axis).
+    cv_scores : dict of str to dict or None
+        Where ``shape_scores`` is None: per candidate its cross-validation error on folds shared
+        by every candidate (:func:`rodlaw.estimators.shared_cv_scores` on the primary axis's
+        samples, the scores of :data:`rodlaw.estimators.SHARED_CV_RULE`); None when the
+        samples cannot make those folds (``cv_note`` says why).
     """
 
     calibration: Calibration = field(repr=False)
@@ -696,6 +767,8 @@ class Fits:
     torsion_gj: float | None
     shape_scores: dict[str, dict[str, Any]] | None = None
     shape_rule_note: str | None = None
+    cv_scores: dict[str, dict[str, Any]] | None = None
+    cv_note: str | None = None
 
     @property
     def names(self) -> list[str]:
@@ -726,6 +799,8 @@ class Validation:
     failures : list of str
         Why the study failed (empty: it did not).
     torsion_note : str or None
+    output_error_predictions : list of RodSolution or None
+        Per load, the output-error law's prediction (None: not run, or that load failed).
     """
 
     equilibria: tuple[Any, ...] = field(repr=False)
@@ -738,6 +813,14 @@ class Validation:
     output_error_rows: list[dict[str, Any]] | None
     failures: list[str]
     torsion_note: str | None
+    output_error_predictions: list[Any] | None = field(default=None, repr=False)
+
+    def predictions_of(self, name: str) -> list[Any] | None:
+        """Per validation load, the rod prediction of candidate ``name`` (an estimator, or
+        :data:`OUTPUT_ERROR`; None: no such candidate)."""
+        if name == OUTPUT_ERROR:
+            return self.output_error_predictions
+        return self.predictions.get(name)
 
 
 @dataclass(frozen=True)
@@ -751,10 +834,14 @@ class GroundTruth:
     section_law : dict of str to float
         Per fitted estimator, the RMS of ``Q(kappa_lattice) - q_lattice`` over the interior
         cuts of the calibration lattices.
+    reference : dict
+        Keys added to ``metrics["reference"]``: ``section_law_per_cut``, the lattice's own
+        section law at each cut (:func:`_section_law_per_cut`).
     """
 
     truth: dict[str, Any]
     section_law: dict[str, float]
+    reference: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -948,10 +1035,44 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
             f"{len(cal.measured)} held-out calibration load(s)")
         with timer("loo_selection"):
             shape_scores = _loo_shape_scores(cal, scene, fitted, reports, checks, gj)
+            if oe_fit is not None:
+                shape_scores[OUTPUT_ERROR] = _loo_output_error(cal, scene, oe_fit)
+    cv_scores, cv_note = None, None
+    if shape_scores is None:  # fewer loads: every candidate on the same law-space folds
+        say(f"[3/6] cross-validation on shared folds: {len(fitted)} estimator(s)")
+        with timer("cv_selection"):
+            cv_scores, cv_note = _shared_cv(cal, reports, checks)
     return Fits(calibration=cal, estimators=fitted, reports=reports, laws=laws,
                 failures=failures, checks=checks, output_error=oe_fit,
                 output_error_entry=oe_entry, torsion_gj=gj, shape_scores=shape_scores,
-                shape_rule_note=shape_note)
+                shape_rule_note=shape_note, cv_scores=cv_scores, cv_note=cv_note)
+
+
+def _shared_cv(cal: Calibration, reports: dict[str, dict[str, Any]],
+               checks: dict[str, dict[str, Any]]
+               ) -> tuple[dict[str, dict[str, Any]] | None, str | None]:
+    """:func:`rodlaw.estimators.shared_cv_scores` of the candidates the law check does not
+    exclude, on the primary axis's samples: (scores, None), or (None, why) when the samples
+    cannot make the shared folds."""
+    from rodlaw.estimators import shared_cv_scores
+
+    scored = {name: by_axis[cal.primary] for name, by_axis in reports.items()
+              if not checks[name]["excluded"]}
+    with warnings.catch_warnings(record=True) as caught:  # refits on part of the data
+        warnings.simplefilter("always")
+        try:
+            scores = shared_cv_scores(scored, cal.samples[cal.primary])
+        except ValueError as exc:
+            note = f"the cross-validation on shared folds was not used: {exc}"
+            log.warning("%s", note)
+            return None, note
+    notes: list[str] = []
+    _fold_warnings(caught, "refitted on shared folds", notes)
+    for entry in scores.values():
+        entry["warnings"] = notes
+        if entry["excluded"]:
+            log.warning("%s", entry["excluded"])
+    return scores, None
 
 
 def _shape_rule_blocker(cal: Calibration, scene: Scene) -> str | None:
@@ -1035,7 +1156,7 @@ def _loo_shape_scores(cal: Calibration, scene: Scene, fitted: dict[str, dict[str
                     else:
                         errors.append(_rms(centerline_error((m.s, m.points), sol,
                                                             length=cal.length)[1]))
-            _fold_warnings(caught, k, entry["warnings"])
+            _fold_warnings(caught, f"without calibration load {k + 1}", entry["warnings"])
             if why is not None:
                 entry["excluded"] = why
                 log.warning("%s: %s", name, why)
@@ -1048,12 +1169,51 @@ def _loo_shape_scores(cal: Calibration, scene: Scene, fitted: dict[str, dict[str
     return out
 
 
-def _fold_warnings(caught: list[warnings.WarningMessage], k: int, notes: list[str]) -> None:
-    """rodlaw's warnings of held-out load ``k`` into ``notes`` (once each); others warned
-    again."""
+def _loo_output_error(cal: Calibration, scene: Scene, oe_fit: Any) -> dict[str, Any]:
+    """The output-error law's leave-one-load-out shape error (as :func:`_loo_shape_scores`):
+    refitted through the forward solver to the other loads' centerlines, load k predicted."""
+    from rodlaw.rod import Rod
+
+    entry: dict[str, Any] = {"score": None, "std_error": None,
+                             "effective_parameters": float(len(oe_fit.params)),
+                             "excluded": None, "folds": [], "warnings": []}
+    for k, load in enumerate(scene.calibration):
+        rest = [j for j in range(len(cal.measured)) if j != k]
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                fit = _fit_output_error(scene.output_error, [cal.measured[j] for j in rest],
+                                        [cal.inverses[j] for j in rest])
+            except (ValueError, RuntimeError, ArithmeticError) as exc:
+                entry["excluded"] = (f"its refit without calibration load {k + 1} failed: "
+                                     f"{type(exc).__name__}: {_short_error(str(exc))}")
+                break
+            m = cal.measured[k]
+            sol, err = _stable_prediction(Rod(length=cal.length, bending=(fit.law, fit.law)),
+                                          load, m.s)
+        _fold_warnings(caught, f"without calibration load {k + 1}", entry["warnings"])
+        if sol is None:
+            entry["excluded"] = (f"its prediction of calibration load {k + 1} from the other "
+                                 f"loads failed: {_short_error(str(err))}")
+            break
+        entry["folds"].append(_rms(centerline_error((m.s, m.points), sol,
+                                                    length=cal.length)[1]))
+    if entry["excluded"] is None:
+        e = np.asarray(entry["folds"], dtype=float)
+        entry["score"] = float(e.mean())
+        entry["std_error"] = float(e.std(ddof=1) / math.sqrt(e.size))
+    else:
+        log.warning("%s: %s", OUTPUT_ERROR, entry["excluded"])
+    return entry
+
+
+def _fold_warnings(caught: list[warnings.WarningMessage], where: str, notes: list[str]
+                   ) -> None:
+    """rodlaw's warnings of a refit on part of the data (``where``, e.g. "without calibration
+    load 2") into ``notes`` (once each); others warned again."""
     for w in caught:
         if getattr(w.category, "__module__", "").startswith("rodlaw"):
-            text = f"without calibration load {k + 1}: {w.category.__name__}: {w.message}"
+            text = f"{where}: {w.category.__name__}: {w.message}"
             if text not in notes:
                 notes.append(text)
         else:
@@ -1115,14 +1275,14 @@ def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
                 rms = row["centerline_rms_error"]
                 row["ratio_to_best_uniform"] = (rms / best if rms is not None and best
                                                 else None)
-    oe_rows = None
+    oe_rows, oe_sols = None, None
     if fits.output_error is not None:  # the output-error law against the validation lattices
         with timer("validate"):
-            oe_rows = _validate_output_error(fits, scene, centerlines, acc)
+            oe_rows, oe_sols = _validate_output_error(fits, scene, centerlines, acc)
     return Validation(equilibria=val_eqs, centerlines=centerlines, predictions=acc.predictions,
                       rows=acc.rows, own_failures=acc.own_failures, baselines=acc.baselines,
                       uniform=acc.uniform, output_error_rows=oe_rows, failures=acc.failures,
-                      torsion_note=torsion_note)
+                      torsion_note=torsion_note, output_error_predictions=oe_sols)
 
 
 class _Accumulator:
@@ -1254,16 +1414,18 @@ def _baselines(i: int, ld: LoadSpec, s: np.ndarray, c: np.ndarray, cal: Calibrat
 
 def _validate_output_error(fits: Fits, scene: Scene,
                            centerlines: tuple[tuple[np.ndarray, np.ndarray], ...],
-                           acc: _Accumulator) -> list[dict[str, Any]]:
-    """The output-error law's prediction of each validation load."""
+                           acc: _Accumulator) -> tuple[list[dict[str, Any]], list[Any]]:
+    """The output-error law's prediction of each validation load: (rows, solutions)."""
     from rodlaw.rod import Rod
 
     oe_fit, length = fits.output_error, fits.calibration.length
     rows: list[dict[str, Any]] = []
+    sols: list[Any] = []
     for i, (ld, (s, c), base) in enumerate(zip(scene.validation, centerlines, acc.baselines,
                                                 strict=True)):
         row: dict[str, Any] = {"force": list(ld.force), "moment": list(ld.moment)}
         if base["failed"] is not None:
+            sols.append(None)
             row.update({"converged": False, "failed": "the validation failed: "
                         + base["failed"], "error": f"not predicted: {base['failed']}",
                         "centerline_rms_error": None, "centerline_max_error": None})
@@ -1271,6 +1433,7 @@ def _validate_output_error(fits: Fits, scene: Scene,
             continue
         sol, err = _stable_prediction(Rod(length=length, bending=(oe_fit.law, oe_fit.law)),
                                       ld, s)
+        sols.append(sol)
         if sol is None:
             acc.failures.append(f"validation load {i + 1}: the output-error law's "
                                 f"prediction failed: {err}")
@@ -1288,13 +1451,15 @@ def _validate_output_error(fits: Fits, scene: Scene,
         acc.failures.append(f"the output-error estimation "
                             f"({fits.output_error_entry['family']}) did not converge: "
                             f"{fits.output_error_entry['message']}")
-    return rows
+    return rows, sols
 
 
 def ground_truth(cal: Calibration, fits: Fits, *, timer: Timer | None = None,
                  progress: Progress | None = None) -> GroundTruth:
     """Step 6: the inverse's samples and each law against the lattice's own sections
-    (section-frame curvature and section resultants, computed once per calibration load)."""
+    (section-frame curvature and section resultants, computed once per calibration load), and
+    the lattice's section law per cut from them (``reference.section_law_per_cut``, on every
+    scene: a few array operations on the sections already computed)."""
     timer, say = timer or Timer(), progress or _quiet
     say("[5/6] ground truth: inverse samples against the lattice's sections")
     with timer("ground_truth"):
@@ -1305,14 +1470,16 @@ def ground_truth(cal: Calibration, fits: Fits, *, timer: Timer | None = None,
         section_law = {name: _section_law_error(fits.estimators[name][cal.primary], sections,
                                                 cal.primary, cells)
                        for name in fits.names}
-    return GroundTruth(truth=truth, section_law=section_law)
+        per_cut = _section_law_per_cut(sections, list(cal.fit_axes), cal.primary)
+    return GroundTruth(truth=truth, section_law=section_law,
+                       reference={"section_law_per_cut": per_cut})
 
 
 def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
     """``metrics["selected"]`` (:func:`rodlaw.estimators.select` with the study's rule): a
     failed fit or validation prediction, EI(0) <= 0 or a non-monotone law excludes."""
     from rodlaw.estimators import DEFAULT_RULE, select
-    from rodlaw.estimators.service import SHAPE_RULE
+    from rodlaw.estimators.service import MIN_SHAPE_LOADS, SHAPE_RULE, SHARED_CV_RULE
 
     cal = fits.calibration
     exclusions = {name: [f"the fit failed: {why}"] for name, why in fits.failures.items()}
@@ -1321,15 +1488,36 @@ def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
             f"its prediction of {_short_error(why)} (the validation rows hold the whole "
             "message)" if len(why) > 200 else f"its prediction of {why}"
             for why in val.own_failures[name]]
-    reports = {name: fits.reports[name][cal.primary] for name in fits.names}
+    reports: dict[str, Any] = {name: fits.reports[name][cal.primary] for name in fits.names}
+    order = list(cal.scene.estimators)
+    if fits.output_error is not None and (fits.shape_scores is not None
+                                          or fits.cv_scores is not None):
+        order.append(OUTPUT_ERROR)  # a candidate of the rules that score every candidate
+        oe = fits.output_error_entry
+        reports[OUTPUT_ERROR] = {"chosen": f"{oe['family']} (fitted to the centerlines "
+                                           "through the forward solver)",
+                                 "n_coefficients": len(oe["params"])}
+        why = [] if oe["success"] else [f"it did not converge: {oe['message']}"]
+        why += [f"its prediction of {row['failed']}" for row in val.output_error_rows or []
+                if row.get("failed") and not str(row["failed"]).startswith("the validation")]
+        if fits.shape_scores is None:
+            why.append("it is fitted to the shapes, not to the samples, so it has no score on "
+                       "the shared law-space folds (it is a candidate of the selection by "
+                       f"shape, with {MIN_SHAPE_LOADS} or more calibration loads)")
+        exclusions[OUTPUT_ERROR] = why
     if fits.shape_scores is not None:  # enough calibration loads: by predicted shape
         selected = select(reports, rule=SHAPE_RULE, exclusions=exclusions,
-                          order=list(cal.scene.estimators), shape_scores=fits.shape_scores)
+                          order=order, shape_scores=fits.shape_scores)
+    elif fits.cv_scores is not None:  # fewer: every candidate on the same law-space folds
+        selected = select(reports, rule=SHARED_CV_RULE, exclusions=exclusions,
+                          order=order, shape_scores=fits.cv_scores)
+        selected["scheme"] = next(iter(fits.cv_scores.values()), {}).get("scheme")
     else:
         selected = select(reports, rule=DEFAULT_RULE, exclusions=exclusions,
                           order=list(cal.scene.estimators))
-        if fits.shape_rule_note is not None:  # enough loads, but one alone calibrates an axis
-            selected["rule_note"] = fits.shape_rule_note
+    note = fits.shape_rule_note or fits.cv_note
+    if note is not None:  # why a rule of more data was not used
+        selected["rule_note"] = note
     if selected["estimator"] is None:
         log.error("no estimator selected: every candidate was excluded")
     else:
@@ -1360,11 +1548,14 @@ def _estimator_entry(name: str, fits: Fits, val: Validation, truth: GroundTruth
                               "same law (square section)")
     entry["law_check"] = fits.checks[name]["law_check"]
     est = fits.estimators[name][cal.primary]
-    profile = _stiffness_profile(est, info["stiffness_at_zero"], cal)
+    shapes, shape_result = _shape_identifiability(name, fits)
+    profile = _stiffness_profile(est, info["stiffness_at_zero"], cal, shapes=shape_result)
     if profile is not None:
         entry["stiffness_profile"] = profile
     if _is_field(est):
         entry["identifiability"] = dict(getattr(est, "identifiability_", None) or {})
+        if shapes is not None:  # what the centerlines themselves determine
+            entry["identifiability"]["shapes"] = shapes
         n_eff = getattr(est, "n_effective_parameters_", None)
         entry["n_effective_parameters"] = float(n_eff) if n_eff is not None else None
     if fits.shape_scores is not None:  # the selection's leave-one-load-out shape error
@@ -1373,7 +1564,75 @@ def _estimator_entry(name: str, fits: Fits, val: Validation, truth: GroundTruth
     return entry
 
 
-def _stiffness_profile(est: Any, ei0: float, cal: Calibration) -> dict[str, Any] | None:
+#: Curvatures per table of a law that is slow to evaluate cell by cell, in the shape
+#: identifiability (:func:`rodlaw.estimators.identifiability_from_shapes`, ``tabulate``).
+_SHAPE_TABLE = 257
+
+
+def _shape_identifiability(name: str, fits: Fits) -> tuple[dict[str, Any] | None, Any]:
+    """``estimators.<name>.identifiability.shapes``: what the calibration centerlines determine
+    of the stiffness field of an estimator of a law along s
+    (:func:`rodlaw.estimators.identifiability_from_shapes` at its fitted law, with the measured
+    shapes: sigma = max(the scene's noise, the fitted rod's RMS residual on them)).
+
+    Only for an estimator of a law along s on a scene whose lattice varies along s (a
+    homogeneous scene's metrics stay as they were). Planar x-y scenes with dead loads; other
+    scenes get ``{"run": False, "note": why}``. An estimator that takes the cell types (typed)
+    is assessed in its own parameters (one stiffness per type); the others per cell. A law with
+    its own fitted law per cell (tensor) is tabulated (``tabulate``: exact when the cells' laws
+    are linear or one law times a factor); the advice (candidate extra loads) is computed for
+    laws that are then fast to evaluate (``advise="fast"``; a table per cell would cost
+    another ~0.15 s per candidate).
+
+    Returns
+    -------
+    entry : dict or None
+    result : ShapeIdentifiability or None
+        For the stiffness profile's band (None: not assessed).
+    """
+    cal = fits.calibration
+    scene = cal.scene
+    est = fits.estimators[name][cal.primary]
+    if scene.lattice.profile is None or not _is_field(est):
+        return None, None
+    why = None
+    if cal.plane != "xy":
+        why = ("the shapes' identifiability is assessed on planar x-y scenes only (the "
+               "sensitivities of rodlaw.rod.planar_sensitivity); this scene is "
+               + ("3-D" if cal.plane is None else f"planar in {cal.plane}"))
+    elif any(ld.follower for ld in scene.calibration):
+        why = "the shapes' identifiability needs dead calibration loads (a follower load is set)"
+    law = fits.laws.get(name, {}).get(cal.primary)
+    if why is None and law is None:
+        why = "the estimator gave no law"
+    if why is not None:
+        return {"run": False, "note": why}, None
+    from rodlaw.estimators import identifiability_from_shapes
+
+    cells = int(scene.lattice.cells)
+    kwargs: dict[str, Any] = {}
+    types = scene.lattice.cell_types
+    if types is not None and "cell_types" in _field_options(name, scene, cal.length):
+        letters = sorted(set(types))
+        kwargs["basis"] = np.array([[t == a for a in letters] for t in types], dtype=float)
+        kwargs["labels"] = letters
+    prof = getattr(est, "stiffness_profile_", None)
+    if prof is not None and len(prof["EI"]) == cells:
+        kwargs["stiffness"] = np.asarray(prof["EI"], dtype=float)
+    try:
+        res = identifiability_from_shapes(
+            law, [(m.force, m.moment) for m in cal.measured], cal.measured[0].s,
+            length=cal.length, noise=float(scene.measurement.noise),
+            shapes=[m.points for m in cal.measured], n_cells=cells, tabulate=_SHAPE_TABLE,
+            advise="fast", **kwargs)
+    except (ValueError, RuntimeError, ArithmeticError) as exc:
+        log.warning("%s: the shapes' identifiability could not be assessed: %s", name, exc)
+        return {"run": False, "note": f"not assessed: {_short_error(str(exc))}"}, None
+    return {"run": True, **res.to_dict()}, res
+
+
+def _stiffness_profile(est: Any, ei0: float, cal: Calibration, shapes: Any = None
+                       ) -> dict[str, Any] | None:
     """``estimators.<name>.stiffness_profile`` (DESIGN.md): EI per cell with its band.
 
     An estimator of a law along s gives its own (``stiffness_profile_``: the cell midpoints,
@@ -1381,6 +1640,12 @@ def _stiffness_profile(est: Any, ei0: float, cal: Calibration) -> dict[str, Any]
     lattice (band ``[EI, EI]``: it has no variation along s), and only on a scene whose lattice
     varies along s (``[lattice] profile`` or ``sequence``), so that a homogeneous scene's
     metrics stay as they were. None: no profile to report.
+
+    ``shapes`` (a :class:`rodlaw.estimators.ShapeIdentifiability` of the estimator, or None):
+    the band becomes, per cell, the union of the estimator's own (sample) band and the band
+    from the shapes (``band_source`` says which is wider; ``sample_band`` and ``shape_band``
+    keep both), and ``identified`` requires both (``identified_from_samples`` the estimator's
+    own).
     """
     if _is_field(est):
         prof = getattr(est, "stiffness_profile_", None)
@@ -1389,6 +1654,8 @@ def _stiffness_profile(est: Any, ei0: float, cal: Calibration) -> dict[str, Any]
         out = {"s": [float(v) for v in prof["s"]], "EI": [float(v) for v in prof["EI"]],
                "band": [[float(a), float(b)] for a, b in prof["band"]]}
         out.update({k: prof[k] for k in ("identified", "band_kind") if k in prof})
+        if shapes is not None and len(shapes.band) == len(out["EI"]):
+            _widen_by_shapes(out, shapes)
     elif cal.scene.lattice.profile is None:
         return None
     else:
@@ -1402,6 +1669,31 @@ def _stiffness_profile(est: Any, ei0: float, cal: Calibration) -> dict[str, Any]
     if error is not None:
         out["error_vs_reference"] = error
     return out
+
+
+def _widen_by_shapes(out: dict[str, Any], shapes: Any) -> None:
+    """The stiffness profile's band joined with the band from the shapes (in place)."""
+    sample = np.asarray(out["band"], dtype=float)
+    shape = np.asarray(shapes.band, dtype=float)
+    wider = np.log(shape[:, 1] / shape[:, 0]) > np.log(sample[:, 1] / sample[:, 0])
+    band = np.column_stack([np.minimum(sample[:, 0], shape[:, 0]),
+                            np.maximum(sample[:, 1], shape[:, 1])])
+    own = out.get("band_kind", "the estimator's own band")
+    n = int(wider.sum())
+    out["sample_band"] = out["band"]
+    out["shape_band"] = [[float(a), float(b)] for a, b in shape]
+    out["band"] = [[float(a), float(b)] for a, b in band]
+    out["band_source"] = ["shape" if w else "sample" for w in wider]
+    out["band_kind"] = (
+        f"per cell the union of the sample band ({own}) and the shape band (linearized "
+        f"{100 * shapes.level:.0f}% band of log EI from the calibration centerlines' exact "
+        "sensitivities, sigma = max(noise, the fitted rod's RMS residual); "
+        "identifiability.shapes): the shape band is the wider in "
+        f"{n} of {wider.size} cells")
+    if "identified" in out:
+        out["identified_from_samples"] = list(out["identified"])
+        out["identified"] = [bool(a and b) for a, b in zip(out["identified"],
+                                                           shapes.identified, strict=True)]
 
 
 def _profile_error(profile: dict[str, Any], cal: Calibration) -> dict[str, Any] | None:
@@ -1442,7 +1734,7 @@ def to_metrics(cal: Calibration, fits: Fits, val: Validation, truth: GroundTruth
         "rodlaw_version": versions["rodlaw-study"], "versions": versions,
         "scene": scene.to_dict(), "scene_source": scene.source,
         "model": ("planar" if cal.plane else "3d"), "models": models, "plane": cal.plane,
-        "reference": cal.reference,
+        "reference": {**cal.reference, **truth.reference},
         "estimators": {name: _estimator_entry(name, fits, val, truth) for name in fits.names},
         "selected": selected,
         "validation": val.baselines,

@@ -7,8 +7,9 @@ renamed into it whole, so a failed run leaves a previous result untouched). Fixe
 ``shape-calibration-<i>.csv`` (each measured calibration centerline, columns s, x, y, z: the
 file ``rodlaw estimate`` reads), ``law.png``, ``centerline-<i>.png`` (drawn by the chart helper,
 :mod:`rodlaw.study.chart_helper`), ``lattice-<calibration|validation>-<i>.vtu`` and ``.png``,
-``rod-<estimator>-<i>.vtu``, and ``stiffness-profile.png`` (EI(s) of each estimator, for a
-lattice with a ``profile`` or ``sequence``); loads are numbered from 1 in scene order.
+``rod-<estimator>-<i>.vtu``, ``stiffness-profile.png`` (EI(s) of each estimator, for a
+lattice with a ``profile`` or ``sequence``), and ``psi-heatmap.png`` (the tensor law
+psi(kappa, s), for a scene that fits it); loads are numbered from 1 in scene order.
 
 This module writes them (:class:`StudyOutput`, :func:`write_outputs`) and re-exports the names
 of the three modules it was split into.
@@ -30,6 +31,7 @@ from .chart_helper import (
     TabulatedFit,
     centerline_jobs,
     draw,
+    heatmap_job,
     law_job,
     profile_job,
     serve,
@@ -43,6 +45,13 @@ __all__ = ["STIFFNESS_TARGET", "VALIDATION_TARGET", "ChartWorker", "Staging", "S
            "serve", "tabulate", "write_outputs"]
 
 log = logging.getLogger("rodlaw.study")
+
+
+def _law_jobs(cal: Any, fits: Any, tmp: Path) -> list[tuple[str, dict[str, Any]]]:
+    """The law chart, and the heat map of psi(kappa, s) where the scene fits the tensor law:
+    both need only the calibration and the fits."""
+    heatmap = heatmap_job(cal, fits, tmp)
+    return [law_job(cal, fits, tmp), *([heatmap] if heatmap is not None else [])]
 
 
 def _safe(name: str) -> str:
@@ -87,9 +96,10 @@ class StudyOutput:
         self.staging = Staging(final)
 
     def law_chart(self, cal: Any, fits: Any) -> None:
-        """Submit the law chart to the helper, if one runs (else it is drawn on writing)."""
+        """Submit the law chart (and the heat map of psi(kappa, s)) to the helper, if one runs
+        (else they are drawn on writing)."""
         if self.charts.info["process"] and self.staging is not None:
-            self.charts.submit([law_job(cal, fits, self.staging.tmp)])
+            self.charts.submit(_law_jobs(cal, fits, self.staging.tmp))
             self.law_chart_submitted = True
 
     def write(self, study: Any, *, timer: Any, progress: Callable[[str], None],
@@ -165,7 +175,7 @@ def _write_all(study: Any, tmp: Path, *, render: bool, timer: Any, t_start: floa
                     write_vtk(sol, tmp / f"rod-{_safe(name)}-{i + 1}.vtu")
     with timer("charts"):
         if not law_chart_submitted:
-            charts.submit([law_job(cal, study.fits, tmp)])
+            charts.submit(_law_jobs(cal, study.fits, tmp))
         charts.submit(centerline_jobs(study, tmp))  # drawn by the helper while this renders
         profile = profile_job(study, tmp)  # EI(s): a lattice that varies along s only
         if profile is not None:
@@ -195,7 +205,8 @@ def _renders(study: Any, tmp: Path) -> None:
         render_png(eq, tmp / f"lattice-calibration-{i + 1}.png", view=view,
                    title=f"calibration load {i + 1}")
     for i, eq in enumerate(study.validation.equilibria):
-        sol = study.validation.predictions[selected][i] if selected is not None else None
+        sols = study.validation.predictions_of(selected) if selected is not None else None
+        sol = sols[i] if sols else None
         render_png(eq, tmp / f"lattice-validation-{i + 1}.png", view=view, rod=sol,
                    title=f"validation load {i + 1}" + (f" with the {selected} prediction"
                                                        if sol is not None else ""))

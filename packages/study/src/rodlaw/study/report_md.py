@@ -78,14 +78,16 @@ def _selection_summary(sel: dict[str, Any]) -> list[str]:
 #: The rule name of the selection by predicted shape (rodlaw.estimators.service.SHAPE_RULE;
 #: the report reads metrics only, so it is not imported) and the fewest loads it needs.
 _SHAPE_RULE, _MIN_SHAPE_LOADS = "loo-shape-1se", 3
+#: The rule of fewer loads (rodlaw.estimators.service.SHARED_CV_RULE).
+_SHARED_CV_RULE = "shared-cv-1se"
 
 
 def _selection_table(sel: dict[str, Any], n_calibration: int | None = None) -> list[str]:
     """The candidate table of the selection, with the rule and the reasons for exclusion
     (``n_calibration``: the number of calibration loads, to say why the shape rule was not
     used)."""
-    if sel.get("rule") == _SHAPE_RULE:
-        return _shape_selection_table(sel)
+    if sel.get("rule") in (_SHAPE_RULE, _SHARED_CV_RULE):
+        return _shape_selection_table(sel, n_calibration)
     lines = [f"Rule: {sel['by']}, among the estimators that are not excluded. Excluded: a fit "
              "or a validation prediction that failed, a stiffness at zero curvature <= 0, or a "
              "law that is not monotone inside its fitted range unless the calibration samples "
@@ -109,14 +111,24 @@ def _selection_table(sel: dict[str, Any], n_calibration: int | None = None) -> l
     return [*lines, ""]
 
 
-def _shape_selection_table(sel: dict[str, Any]) -> list[str]:
-    """The candidate table of the selection by leave-one-load-out shape error, and why the
-    winner won."""
-    lines = [f"Rule ({_SHAPE_RULE}): {sel['by']}, among the estimators that are not excluded. "
-             "Excluded: a fit, a held-out or a validation prediction that failed, a stiffness "
-             "at zero curvature <= 0, or a law that is not monotone inside its fitted range "
-             "unless the calibration samples show that maximum (a kink). Scores in units of "
-             "L.", ""]
+def _shape_selection_table(sel: dict[str, Any], n_calibration: int | None = None
+                           ) -> list[str]:
+    """The candidate table of a selection by scores with a standard error (leave-one-load-out
+    shape error, or CV error on shared folds), and why the winner won."""
+    by_shape = sel.get("rule") == _SHAPE_RULE
+    lines = [f"Rule ({sel.get('rule')}): {sel['by']}, among the estimators that are not "
+             "excluded. Excluded: a fit, a held-out or a validation prediction that failed, a "
+             "stiffness at zero curvature <= 0, or a law that is not monotone inside its "
+             "fitted range unless the calibration samples show that maximum (a kink). "
+             + ("Scores in units of L." if by_shape else
+                f"Folds: {sel.get('scheme') or 'shared'}; scores relative to the RMS moment."),
+             ""]
+    if not by_shape and n_calibration is not None and n_calibration < _MIN_SHAPE_LOADS:
+        lines += [f"The selection by predicted shape (leave-one-load-out, rule {_SHAPE_RULE}) "
+                  f"needs at least {_MIN_SHAPE_LOADS} calibration loads; this scene has "
+                  f"{n_calibration}. From fewer loads a variation along s and a nonlinearity "
+                  "in curvature are told apart only by the folds along s, so the rule leans "
+                  "to the fewest effective parameters.", ""]
     rows = []
     for c in sel.get("candidates", []):
         mark = " (selected)" if c["estimator"] == sel["estimator"] else ""
@@ -125,13 +137,15 @@ def _shape_selection_table(sel: dict[str, Any]) -> list[str]:
                      _g(c.get("effective_parameters"), 3),
                      "yes" if c.get("within_one_se") else "no",
                      _cell(c["excluded"]) if c.get("excluded") else "no"])
-    lines += _table(["candidate", "basis chosen", "leave-one-load-out shape error",
-                     "standard error", "effective parameters", "within 1 SE of the best",
-                     "excluded (why)"], rows)
+    lines += _table(["candidate", "basis chosen", "leave-one-load-out shape error" if by_shape
+                     else "CV error on shared folds", "standard error",
+                     "effective parameters", "within 1 SE of the best", "excluded (why)"], rows)
     if sel["estimator"] is None:
         lines += ["", "**Every candidate was excluded: no law is selected.**"]
     elif sel.get("why"):
         lines += ["", f"Why {sel['estimator']}: {sel['why']}."]
+    if sel.get("rule_note"):
+        lines += ["", f"{sel['rule_note'][0].upper()}{sel['rule_note'][1:]}."]
     return [*lines, ""]
 
 
@@ -280,11 +294,11 @@ def _law_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
 
 def _profile_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
     """EI(s): the stiffness-profile chart, the per-cell error, the identifiability advice (a
-    lattice that varies along s only)."""
+    lattice that varies along s only); then the heat map of psi(kappa, s) (a scene that fits
+    the tensor law, :func:`_heatmap_lines`)."""
     ests, ref = metrics["estimators"], metrics["reference"]
-    if ref.get("profile") is None or not any(
-            e.get("stiffness_profile") for e in ests.values()):
-        return []
+    if not _has_profile_chart(metrics):
+        return _heatmap_lines(metrics)
     lines = ["", "## Bending stiffness along s", "",
              "![stiffness profile](stiffness-profile.png)", "",
              "Each estimator's EI per cell with its band (homogeneous laws: their stiffness at "
@@ -292,7 +306,11 @@ def _profile_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
              "section law (EI = "
              f"{_g(ref.get('EI_interior_homogeneous', ref['EI_interior']), 6)}) times each "
              "cell's stiffness factor. From centerlines alone a band can be wide: it says how "
-             "much of EI(s) the calibration loads identify.", ""]
+             "much of EI(s) the calibration loads identify."
+             + (" Grey dots: the lattice's own section law per cut (section moment over "
+                "section-frame curvature, least squares over the calibration loads; error "
+                "bars: the spread of the loads), a reference, not the target: what counts is "
+                "the predicted centerline." if ref.get("section_law_per_cut") else ""), ""]
     rows = []
     for name, e in ests.items():
         prof = e.get("stiffness_profile")
@@ -314,9 +332,87 @@ def _profile_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
               if isinstance(e.get("identifiability"), dict)
               and e["identifiability"].get("advice")]
     if advice:
-        lines += ["", "Identifiability (what the calibration loads determine):", ""]
+        lines += ["", "Identifiability (what the calibration loads determine)"
+                  + (" in the samples' design (q = EI kappa per cell; what the centerlines "
+                     "themselves determine is below)" if _has_shapes(ests) else "") + ":", ""]
         lines += [f"- {name}: {text}" for name, text in advice]
-    return [*lines, ""]
+    lines += _shape_identifiability_lines(ests)
+    return [*lines, "", *_heatmap_lines(metrics)]
+
+
+def _has_shapes(ests: dict[str, Any]) -> bool:
+    return any(isinstance(e.get("identifiability"), dict)
+               and isinstance(e["identifiability"].get("shapes"), dict) for e in ests.values())
+
+
+def _shape_identifiability_lines(ests: dict[str, Any]) -> list[str]:
+    """What the centerlines themselves identify (``identifiability.shapes``): a table and each
+    estimator's advice (the extra loads that would identify more)."""
+    shapes = {name: sh for name, e in ests.items()
+              if isinstance(e.get("identifiability"), dict)
+              and isinstance(sh := e["identifiability"].get("shapes"), dict)}
+    if not shapes:
+        return []
+    lines = ["", "Identifiability from the shapes: the exact sensitivities of the calibration "
+             "centerlines to each cell's log stiffness at the fitted law, linearized; sigma = "
+             "max(measurement noise, the fitted rod's RMS residual on its own calibration "
+             "centerlines). A direction (or cell) is identified when its band lies within the "
+             "identify factor; the stiffness profile's band above is the wider of this band "
+             "and the estimator's own. Typed laws are assessed in their own parameters (one "
+             "stiffness per type), the others per cell.", ""]
+    rows = []
+    for name, sh in shapes.items():
+        if not sh.get("run"):
+            rows.append([name, "not assessed", "", "", "", "", _cell(sh.get("note", ""))])
+            continue
+        ident = sh["identified"]
+        best = next((c for c in sh.get("candidates", []) if c["name"] == sh["best_candidate"]),
+                    None)
+        extra = ("none assessed" if best is None else
+                 f"{best['name']}: {best['n_identified']} directions, "
+                 f"{best['n_cells_identified']} cells")
+        what = ("per cell" if sh["parameterization"] == "cells"
+                else f"per type ({', '.join(sh['labels'])})")
+        rows.append([name, what, f"{sh['n_identified']} of {sh['n_parameters']}",
+                     _g(sh["condition_number"], 3), _g(sh["sigma_over_L"], 3),
+                     f"{sum(ident)} of {len(ident)}", extra])
+    lines += _table(["estimator", "parameters", "directions identified", "condition number",
+                     "sigma / L", "cells identified", "best extra load"], rows)
+    lines += ["", "What the shapes identify, and the loads that would identify the rest:", ""]
+    lines += [f"- {name}: {sh['advice']}" for name, sh in shapes.items()
+              if sh.get("run") and sh.get("advice")]
+    return lines
+
+
+def _has_profile_chart(metrics: dict[str, Any]) -> bool:
+    """``stiffness-profile.png`` is written: the lattice varies along s and some estimator has
+    a stiffness profile (:func:`rodlaw.study.chart_helper.profile_job`)."""
+    return metrics["reference"].get("profile") is not None and any(
+        e.get("stiffness_profile") for e in metrics["estimators"].values())
+
+
+def _heatmap_estimator(metrics: dict[str, Any]) -> str | None:
+    """The estimator drawn in ``psi-heatmap.png`` (None: none is fitted;
+    :func:`rodlaw.study.chart_helper.heatmap_job`)."""
+    from .chart_helper import PSI_HEATMAP_ESTIMATORS
+
+    return next((n for n in PSI_HEATMAP_ESTIMATORS if n in metrics["estimators"]), None)
+
+
+def _heatmap_lines(metrics: dict[str, Any]) -> list[str]:
+    """The heat map of the general law psi(kappa, s) (a scene that fits it)."""
+    name = _heatmap_estimator(metrics)
+    if name is None:
+        return []
+    e = metrics["estimators"][name]
+    return ["", f"## The law psi(kappa, s) of the {name} estimator", "",
+            "![psi(kappa, s)](psi-heatmap.png)", "",
+            f"The {name} law ({_short(e['chosen'])}) over arc length and curvature, as its "
+            "relative deviation from the homogeneous linear law EI_ref kappa (EI_ref the "
+            "lattice's interior section law): vertical stripes are variation along s, "
+            "horizontal bands nonlinearity in kappa. Points: the calibration samples it was "
+            "fitted on (where the law is supported); dashed: its fitted curvature range, "
+            "beyond which it continues linearly.", ""]
 
 
 def _validation_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
@@ -497,8 +593,8 @@ def _closing_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
               "`metrics.json` (every number above), `shape-calibration-<i>.csv` (each "
               "measured calibration centerline: s, x, y, z, as `rodlaw estimate --shape` "
               "reads it), `law.png`, `centerline-<i>.png`, "
-              + ("`stiffness-profile.png` (EI(s)), "
-                 if _profile_section(metrics, rendered) else "")
+              + ("`stiffness-profile.png` (EI(s)), " if _has_profile_chart(metrics) else "")
+              + ("`psi-heatmap.png` (psi(kappa, s)), " if _heatmap_estimator(metrics) else "")
               + "`lattice-<calibration|validation>-<i>.vtu`"
               + (" and `.png`" if rendered else "")
               + " (deformed lattices, strain per spring), `rod-<estimator>-<i>.vtu` (the "

@@ -35,7 +35,9 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     #                           # divide cells, and at least 5)
 
     [estimators]
-    use = ["sinusoidal", "polynomial", "spline", "ridge"]   # default: these four
+    use = ["sinusoidal", "polynomial", "spline", "ridge"]   # default: these four and the
+    #                           # laws along s, "stiffness-field" and "tensor" ("typed" too
+    #                           # where the lattice has a sequence)
     # odd = true                # default true: fit odd laws Q(-k) = -Q(k) (the section is
     #                           # symmetric), for the estimators that take the option
     # clamp_cells = 0           # default 0: leave the samples within this many cells of the
@@ -116,9 +118,9 @@ __all__ = [
 def _estimator_defaults() -> tuple[tuple[str, ...], bool]:
     """The shared defaults of the fit-and-select service: (candidates, odd), imported when
     first needed (importing rodlaw.study stays light)."""
-    from rodlaw.estimators.service import DEFAULT_CANDIDATES, DEFAULT_ODD
+    from rodlaw.estimators.service import DEFAULT_ODD, SCENE_CANDIDATES
 
-    return tuple(DEFAULT_CANDIDATES), DEFAULT_ODD
+    return tuple(SCENE_CANDIDATES), DEFAULT_ODD
 
 
 _LAZY = ("DEFAULT_ESTIMATORS",)  # module __getattr__
@@ -126,7 +128,7 @@ __all__ += _LAZY
 
 
 def __getattr__(name: str) -> Any:
-    if name == "DEFAULT_ESTIMATORS":  # :data:`rodlaw.estimators.DEFAULT_CANDIDATES`
+    if name == "DEFAULT_ESTIMATORS":  # :data:`rodlaw.estimators.SCENE_CANDIDATES`
         return _estimator_defaults()[0]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 #: Spring families of ``[lattice] stiffness`` (rodlaw.lattice.FAMILIES).
@@ -446,8 +448,10 @@ class Scene:
         At least one: the estimated laws must predict the lattice under these.
     measurement : MeasurementSpec
     estimators : tuple of str
-        Registered estimator names, no repeats (default None: the four built-ins, the
-        candidates every command shares, :data:`rodlaw.estimators.DEFAULT_CANDIDATES`).
+        Registered estimator names, no repeats (default None:
+        :data:`rodlaw.estimators.SCENE_CANDIDATES`, the four homogeneous built-ins and the
+        laws along s "stiffness-field" and "tensor", and "typed" where the lattice has a
+        sequence).
     odd : bool
         Fit odd laws ``Q(-kappa) = -Q(kappa)`` (the lattice's section is symmetric about
         both principal planes), for the estimators whose factory takes ``odd`` (default None:
@@ -496,6 +500,8 @@ class Scene:
                 raise SceneError(f"{attr} must hold LoadSpec objects")
             object.__setattr__(self, attr, loads)
         default_names, default_odd = _estimator_defaults()
+        if self.estimators is None and self.lattice.cell_types is not None:
+            default_names = (*default_names, *_NEEDS_SEQUENCE)
         names = tuple(default_names if self.estimators is None else self.estimators)
         if not names:
             raise SceneError("[estimators] use must name at least one estimator")
@@ -855,15 +861,15 @@ def _parse_scene(data: Mapping[str, Any], *, name: str | None, source: str,
     measurement = MeasurementSpec(**meas)
     est = _table(data.get("estimators", {}), "estimators")
     _check_keys(est, _ESTIMATORS, "estimators")
-    use = est.get("use", list(_estimator_defaults()[0]))
-    if isinstance(use, str) or not isinstance(use, Sequence):
+    use = est.get("use")  # None: the scene's default (Scene.estimators)
+    if use is not None and (isinstance(use, str) or not isinstance(use, Sequence)
+                            or not all(isinstance(u, str) for u in use)):
         raise SceneError(f"[estimators] use must be a list of estimator names, got {use!r}")
-    if not all(isinstance(u, str) for u in use):
-        raise SceneError(f"[estimators] use must be a list of estimator names, got {use!r}")
-    if check_estimators:
+    if check_estimators and use is not None:
         _check_estimator_names(use)
     return Scene(name=scene_name, lattice=lattice, calibration=calibration,
-                 validation=validation, measurement=measurement, estimators=tuple(use),
+                 validation=validation, measurement=measurement,
+                 estimators=tuple(use) if use is not None else None,
                  odd=est.get("odd"), clamp_cells=est.get("clamp_cells", 0),
                  output_error=est.get("output_error", "linear"),
                  source=source)

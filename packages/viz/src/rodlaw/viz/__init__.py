@@ -30,6 +30,7 @@ _LAZY = {
     "centerline_chart": "charts",
     "speed_accuracy_chart": "charts",
     "stiffness_profile_chart": "charts",
+    "law_heatmap_chart": "charts",
     "pareto_front": "charts",
     "save_figure": "charts",
 }

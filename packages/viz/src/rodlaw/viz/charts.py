@@ -8,6 +8,8 @@
 * :func:`centerline_chart`: the paper's last figure: lattice stations as dots, each rod
   prediction as a curve in the bending plane, an optional band, and beneath it the centerline
   error along s, ``e_i = |c_i - r(s_i)| / L`` (DESIGN.md), with RMS and max in the legend.
+* :func:`law_heatmap_chart`: a law along s, psi(kappa, s), as a heat map over (s, kappa): its
+  relative deviation from a homogeneous linear law, the calibration samples overlaid.
 * :func:`speed_accuracy_chart`: wall time against error, log-log, one series per method, the
   Pareto front marked; :func:`pareto_front` is its vectorized non-dominance mask.
 
@@ -22,6 +24,7 @@ file in the same folder, which is then renamed onto ``path``. The pixel size of 
 from __future__ import annotations
 
 import logging
+import math
 import os
 import textwrap
 from collections.abc import Callable, Mapping, Sequence
@@ -43,8 +46,8 @@ from .shapes import curve_at as _positions_at
 from .shapes import curve_of as _curve
 from .shapes import stations_of as _stations
 
-__all__ = ["centerline_chart", "centerline_error", "law_chart", "pareto_front", "save_figure",
-           "speed_accuracy_chart", "stiffness_profile_chart"]
+__all__ = ["centerline_chart", "centerline_error", "law_chart", "law_heatmap_chart",
+           "pareto_front", "save_figure", "speed_accuracy_chart", "stiffness_profile_chart"]
 
 log = logging.getLogger("rodlaw.viz")
 
@@ -1116,9 +1119,11 @@ def stiffness_profile_chart(profiles: Mapping[str, Any], *, reference: Any = Non
     Each profile is drawn as a step line (one value per cell, constant over the cell) with its
     band shaded in the same colour; a band of zero width (a homogeneous law's ``[EI, EI]``) is
     not shaded. The reference (e.g. the interior section law times the lattice's profile) is a
-    black dashed step line, the lattice's own section law per cut grey dots. The vertical range
-    covers the EI values and the references with a margin; wider bands (cells the data do not
-    identify) are clipped at the axes and the chart says so.
+    black dashed step line, the lattice's own section law per cut (EI_cut at each cut) grey
+    dots, with its spread over the loads as error bars when given (``section_law["band"]``).
+    The vertical range covers the EI values and the references with a margin; wider bands
+    (cells the data do not identify) and error bars are clipped at the axes, and the chart
+    says so of the bands.
 
     Parameters
     ----------
@@ -1128,7 +1133,8 @@ def stiffness_profile_chart(profiles: Mapping[str, Any], *, reference: Any = Non
     reference : mapping or pair, optional
         The reference profile, same form (its band is ignored).
     section_law : mapping or pair, optional
-        The section law per cut, ``{"s": cut positions, "EI": ...}`` or ``(s, EI)``.
+        The section law per cut, ``{"s": cut positions, "EI": ..., "band": [[lo, hi], ...]
+        (optional: its spread, drawn as error bars)}`` or ``(s, EI)`` / ``(s, EI, band)``.
     selected : str, optional
         The selected estimator's name (drawn thicker, marked in the legend).
     path : str or PathLike, optional
@@ -1142,7 +1148,7 @@ def stiffness_profile_chart(profiles: Mapping[str, Any], *, reference: Any = Non
     -------
     matplotlib.figure.Figure
         ``fig.axes[0]`` the chart; artists carry gids "profile", "band", "reference",
-        "section_law".
+        "section_law", "section_law_spread".
 
     Raises
     ------
@@ -1156,7 +1162,7 @@ def stiffness_profile_chart(profiles: Mapping[str, Any], *, reference: Any = Non
         raise ValueError("profiles must be a non-empty mapping name -> {'s', 'EI', 'band'}")
     data = {str(n): _profile_arrays(p, f"profiles[{n!r}]") for n, p in profiles.items()}
     ref = _profile_arrays(reference, "reference")[:2] if reference is not None else None
-    cuts = _profile_arrays(section_law, "section_law")[:2] if section_law is not None else None
+    cuts = _profile_arrays(section_law, "section_law") if section_law is not None else None
     fig = _figure(figsize, dpi)
     ax = fig.subplots()
     values = [ei for _, ei, _ in data.values()] + [r[1] for r in (ref, cuts) if r is not None]
@@ -1183,6 +1189,12 @@ def stiffness_profile_chart(profiles: Mapping[str, Any], *, reference: Any = Non
     if cuts is not None:
         ax.plot(cuts[0], cuts[1], ls="none", marker=".", color="0.45", gid="section_law",
                 zorder=4, label="section law per cut")
+        if cuts[2] is not None and np.any(cuts[2][:, 1] > cuts[2][:, 0]):
+            err = np.maximum([cuts[1] - cuts[2][:, 0], cuts[2][:, 1] - cuts[1]], 0.0)
+            spread = ax.errorbar(cuts[0], cuts[1], yerr=err, fmt="none", ecolor="0.45",
+                                 elinewidth=0.7, capsize=1.5, zorder=4)
+            for art in (*spread.lines[1], *spread.lines[2]):  # caps and bars
+                art.set_gid("section_law_spread")
     ax.set_ylim(ylo, yhi)
     if clipped:
         ax.text(0.01, 0.01, "bands wider than the axes are clipped (cells the data do not "
@@ -1194,4 +1206,219 @@ def stiffness_profile_chart(profiles: Mapping[str, Any], *, reference: Any = Non
     _style(ax)
     n_entries = len(data) + (ref is not None) + (cuts is not None)
     fig.legend(loc="outside lower center", fontsize=8, ncols=min(4, n_entries))
+    return _finish(fig, path, dpi)
+
+
+# --------------------------------------------------------------------------- psi(kappa, s)
+def _range(value: Any, name: str, unit: str) -> tuple[float, float]:
+    """Two finite increasing numbers ``(lo, hi)``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.full(0, np.nan)
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or not arr[1] > arr[0]:
+        raise ValueError(f"{name} must be two finite numbers (lo, hi) with lo < hi ({unit}), "
+                         f"got {value!r}")
+    return float(arr[0]), float(arr[1])
+
+
+def _psi_evaluator(law: Any) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``psi(kappa, s)`` of a fitted estimator of X = (kappa, s) (``predict``), a law
+    (``moment(kappa, s)``; a homogeneous one ``moment(kappa)``) or a callable
+    ``psi(kappa, s)``, vectorized over flat arrays."""
+    if callable(getattr(law, "predict", None)):
+        return lambda k, s: law.predict(np.column_stack([k, s]))
+    if callable(getattr(law, "moment", None)):
+        if getattr(law, "homogeneous", True) is False:
+            return lambda k, s: law.moment(k, s)
+        return lambda k, s: law.moment(k)
+    if callable(law):
+        return lambda k, s: law(k, s)
+    raise ValueError("law must be a fitted estimator of X = (kappa, s) (predict), a law "
+                     "(moment(kappa, s), or moment(kappa) for a homogeneous one) or a callable "
+                     f"psi(kappa, s), got {type(law).__name__}")
+
+
+def _heat_samples(samples: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(label, kappa, s) per load case: LawSamples (``kappa``, ``s``), (kappa, s) pairs, or a
+    sequence or mapping of them."""
+    def one(obj: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
+        if hasattr(obj, "kappa") and hasattr(obj, "s"):
+            k, s = obj.kappa, obj.s
+        elif _is_pair(obj):
+            k, s = obj
+        else:
+            raise ValueError(f"{where} must be a LawSamples or a (kappa, s) pair of 1-D arrays, "
+                             f"got {type(obj).__name__}")
+        k, s = np.asarray(k, dtype=float), np.asarray(s, dtype=float)
+        if k.ndim != 1 or k.shape != s.shape or k.size == 0:
+            raise ValueError(f"{where}: kappa and s must be 1-D arrays of the same length >= 1, "
+                             f"got shapes {k.shape} and {s.shape}")
+        if not (np.all(np.isfinite(k)) and np.all(np.isfinite(s))):
+            raise ValueError(f"{where}: kappa and s must be finite")
+        return k, s
+
+    if isinstance(samples, Mapping):
+        items = [(str(n), v, f"samples[{n!r}]") for n, v in samples.items()]
+    elif hasattr(samples, "kappa") or _is_pair(samples):
+        items = [("samples", samples, "samples")]
+    elif isinstance(samples, Sequence) and not isinstance(samples, str | bytes):
+        items = [(f"load case {i + 1}", v, f"samples[{i}]") for i, v in enumerate(samples)]
+    else:
+        raise ValueError("samples must be a LawSamples, a (kappa, s) pair, or a sequence or "
+                         f"mapping of them, got {type(samples).__name__}")
+    if not items:
+        raise ValueError("samples is empty (no load case); pass None for no samples")
+    return [(label, *one(v, where)) for label, v, where in items]
+
+
+def law_heatmap_chart(law: Any, s_range: Any, kappa_range: Any,
+                      path: str | os.PathLike[str] | None = None, *,
+                      reference: float | None = None, samples: Any = None,
+                      fitted_range: Any = None, resolution: tuple[int, int] = (240, 160),
+                      title: str | None = None,
+                      xlabel: str = "arc length $s$ (length)",
+                      ylabel: str = r"curvature $\kappa$ (1/length)",
+                      figsize: tuple[float, float] = (7.0, 4.5), dpi: float = 150) -> Figure:
+    r"""A law along s, psi(kappa, s), as a heat map over arc length (x) and curvature (y).
+
+    With a ``reference`` stiffness the colour is the relative deviation from the homogeneous
+    linear law, ``psi(kappa, s) / (EI_ref kappa) - 1`` in percent (at ``kappa = 0`` its limit,
+    the secant at a curvature ``1e-6`` of the range): a law that varies only along s shows
+    vertical stripes (its stiffness profile / EI_ref - 1), a nonlinear homogeneous one
+    horizontal bands, symmetric about ``kappa = 0`` for an odd law. Without one the colour is
+    psi itself. Either way the colormap is diverging (blue below, red above zero, white at
+    zero) with limits symmetric about zero. The calibration samples are overlaid as points,
+    so the chart shows where the law is supported by data and where it is extrapolated; the
+    fitted curvature range, when given, is marked by dashed lines.
+
+    Parameters
+    ----------
+    law : fitted estimator, field law or callable
+        ``predict(X)`` with X of shape (n, 2), columns (kappa, s) (an estimator of
+        :mod:`rodlaw.estimators`, e.g. the tensor estimator); a law with ``moment(kappa, s)``
+        (:class:`rodlaw.rod.PiecewiseLaw`, :class:`rodlaw.rod.SeparableLaw`; a homogeneous
+        law's ``moment(kappa)``); or a callable ``psi(kappa, s)`` of two arrays of shape (n,).
+        It returns the moment (force x length), shape (n,).
+    s_range : (float, float)
+        Arc lengths shown, ``lo < hi`` (length).
+    kappa_range : (float, float)
+        Curvatures shown, ``lo < hi`` (1/length).
+    path : str or PathLike, optional
+        Write the chart there (.png, .svg or .pdf), atomically (checked before drawing).
+    reference : float, optional
+        ``EI_ref > 0`` (force x length^2), e.g. the homogeneous lattice's interior section law:
+        show the relative deviation from ``EI_ref kappa``. None: show psi.
+    samples : LawSamples, (kappa, s) pair, or a sequence or mapping of them, optional
+        The (kappa, s) where the law was calibrated, one marker per load case (a mapping gives
+        the labels).
+    fitted_range : (float, float), optional
+        The curvature range the law was fitted on (e.g. an estimator's ``domain_``).
+    resolution : (int, int), default (240, 160)
+        Cells of the map along s and along kappa, each >= 2.
+    title, xlabel, ylabel : str, optional
+    figsize : (float, float), default (7, 4.5)
+        Inches.
+    dpi : float, default 150
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``fig.axes[0]`` the map (artists with gids "heatmap", "samples", "fitted_range"),
+        ``fig.axes[1]`` its colorbar.
+
+    Raises
+    ------
+    ValueError
+        A ``law`` of none of the forms above or whose values are not finite or not of shape
+        (n,); ``s_range``, ``kappa_range`` or ``fitted_range`` not two finite increasing
+        numbers; ``reference`` not a positive number; ``resolution`` not two integers >= 2;
+        bad ``samples``; an unusable ``path``.
+    """
+    if path is not None:
+        _check_path(path)
+    s_lo, s_hi = _range(s_range, "s_range", "arc length")
+    k_lo, k_hi = _range(kappa_range, "kappa_range", "1/length")
+    fit_rng = (_range(fitted_range, "fitted_range", "1/length") if fitted_range is not None
+               else None)
+    ref: float | None = None
+    if reference is not None:
+        try:
+            ref = float(reference)
+        except (TypeError, ValueError):
+            ref = math.nan
+        if not (math.isfinite(ref) and ref > 0):
+            raise ValueError(f"reference must be a positive number EI_ref (force x length^2) or "
+                             f"None, got {reference!r}")
+    res = np.asarray(resolution)
+    if (res.shape != (2,) or not np.issubdtype(res.dtype, np.integer)
+            or np.any(res < 2)):
+        raise ValueError(f"resolution must be two integers >= 2 (cells along s, along kappa), "
+                         f"got {resolution!r}")
+    cases = _heat_samples(samples) if samples is not None else []
+    psi = _psi_evaluator(law)
+    n_s, n_k = int(res[0]), int(res[1])
+    s_edges, k_edges = np.linspace(s_lo, s_hi, n_s + 1), np.linspace(k_lo, k_hi, n_k + 1)
+    s_mid, k_mid = 0.5 * (s_edges[:-1] + s_edges[1:]), 0.5 * (k_edges[:-1] + k_edges[1:])
+    if ref is not None:  # a secant at kappa = 0: its limit psi'(0, s), odd or not
+        tiny = 1e-6 * max(abs(k_lo), abs(k_hi))
+        k_mid = np.where(np.abs(k_mid) < tiny, tiny, k_mid)
+    kk, ss = np.meshgrid(k_mid, s_mid, indexing="ij")  # (n_k, n_s): rows kappa, columns s
+    try:
+        values = np.asarray(psi(kk.ravel(), ss.ravel()), dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"law could not be evaluated on the grid (s in [{s_lo:g}, {s_hi:g}], "
+                         f"kappa in [{k_lo:g}, {k_hi:g}]): {exc}") from exc
+    if values.shape != (kk.size,) or not np.all(np.isfinite(values)):
+        raise ValueError(f"law must return finite moments of shape ({kk.size},) on the grid, "
+                         f"got shape {values.shape}"
+                         + ("" if values.shape != (kk.size,) else " with non-finite values"))
+    grid = values.reshape(kk.shape)
+    if ref is not None:
+        grid = 100.0 * (grid / (ref * kk) - 1.0)
+        label = (r"$\psi(\kappa, s) / (EI_{ref}\,\kappa) - 1$ (%), "
+                 f"$EI_{{ref}}$ = {ref:.5g}")
+    else:
+        label = r"moment $\psi(\kappa, s)$ (force$\cdot$length)"
+    top = float(np.max(np.abs(grid)))
+    lim = top if top > 0 else 1.0
+    if ref is not None:
+        lim = max(lim, 0.1)  # a map within 0.1% of the reference stays pale
+    fig = _figure(figsize, dpi)
+    # fixed margins (inches) instead of the constrained layout, which would double the time
+    # of drawing this chart (its colorbar): room for the title, labels, colorbar and legend
+    n_entries = len(cases) + (fit_rng is not None)
+    wrapped = _wrap(title, 90) if title else ""
+    w_in, h_in = fig.get_size_inches()
+    top = 0.12 + (0.2 * (wrapped.count("\n") + 1) + 0.1 if title else 0.0)
+    bottom = 0.55 + (0.22 * math.ceil(n_entries / 4) + 0.1 if n_entries else 0.0)
+    left, right, bar_w = 0.8, 1.15, 0.15
+    fig.set_layout_engine("none")
+    height = max(h_in - top - bottom, 0.2 * h_in) / h_in
+    ax = fig.add_axes((left / w_in, bottom / h_in, (w_in - left - right) / w_in, height))
+    cax = fig.add_axes(((w_in - right + 0.12) / w_in, bottom / h_in, bar_w / w_in, height))
+    mesh = ax.imshow(grid, cmap="RdBu_r", vmin=-lim, vmax=lim, origin="lower",
+                     extent=(s_lo, s_hi, k_lo, k_hi), aspect="auto", interpolation="nearest",
+                     gid="heatmap")  # a uniform grid: an image (a mesh draws 10x slower)
+    bar = fig.colorbar(mesh, cax=cax)
+    bar.set_label(label, fontsize=8)
+    bar.ax.tick_params(labelsize=8)
+    for i, (name, k, s) in enumerate(cases):
+        ax.plot(s, k, ls="none", marker=MARKERS[i % len(MARKERS)], ms=3.0, mfc="none",
+                mec="0.15", mew=0.6, alpha=0.8, gid="samples", label=_wrap(name))
+    if fit_rng is not None:
+        for j, v in enumerate(fit_rng):
+            ax.axhline(v, color="0.2", ls="--", lw=0.9, gid="fitted_range",
+                       label="fitted range" if j == 0 else None)
+    ax.set_xlim(s_lo, s_hi)
+    ax.set_ylim(k_lo, k_hi)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        fig.suptitle(wrapped, fontsize=10, y=1.0 - 0.08 / h_in, va="top")
+    for side in ("top", "right"):
+        ax.spines[side].set_visible(False)
+    if n_entries:
+        fig.legend(loc="lower center", bbox_to_anchor=(0.5, 0.04 / h_in), fontsize=8,
+                   ncols=min(4, n_entries), frameon=True)
     return _finish(fig, path, dpi)

@@ -48,7 +48,7 @@ from scipy.integrate import ODEintWarning, odeint
 from .._checks import RodWarning, check_scales, vector3
 from ..fastlaw import PieceInverse, field_inverse, probing
 from ..fields import is_field_law
-from ..laws import Law
+from ..laws import Law, LinearLaw
 
 __all__ = ["PlanarSolution", "RodWarning", "ShootingError", "solve_planar"]
 
@@ -197,10 +197,197 @@ def curvature_scale(law: Any, qmax: float) -> float:
     return out
 
 
+#: Largest LSODA steps of the scan's system of all tip angles (homogeneous laws), measured
+#: at most ~200 where every angle integrates; beyond, the angles go one by one.
+_SCAN_STEPS = 500
+#: Step numbers of the modified midpoint rule in the extrapolation (Deuflhard's sequence).
+_STEPS = (2, 4, 6, 8, 10, 12, 14, 16)
+#: Extrapolation columns needed before a step is accepted (the error estimate is the
+#: difference of the last two columns: from 3 rows on it is reliable).
+_MIN_COLUMN = 2
+#: Largest steps per piece of the extrapolation integrator before it hands the piece to LSODA.
+_MAX_STEPS = 2000
+
+
+class _StepFailure(ArithmeticError):
+    """The extrapolation integrator gave up on a piece (LSODA takes it over)."""
+
+
+def _midpoint(rhs: Callable, t: float, y: list[float], f0: list[float], s: float, n: int
+              ) -> list[float]:
+    """Gragg's modified midpoint rule: ``n`` substeps of ``s`` from ``(t, y)``, ``f0 =
+    rhs(t, y)``."""
+    s2 = 2.0 * s
+    zp = y
+    z = [a + s * b for a, b in zip(y, f0, strict=True)]
+    for i in range(1, n):
+        f = rhs(t + i * s, z)
+        zp, z = z, [a + s2 * b for a, b in zip(zp, f, strict=True)]
+    f = rhs(t + n * s, z)
+    return [0.5 * (a + b + s * c) for a, b, c in zip(z, zp, f, strict=True)]
+
+
+def _midpoint4(rhs: Callable, t: float, y: list[float], f0: list[float], s: float, n: int
+               ) -> list[float]:
+    """:func:`_midpoint` for a state of 4 floats, unrolled (the shooting's hot loop)."""
+    s2 = 2.0 * s
+    p0, p1, p2, p3 = y
+    a, b, c, d = f0
+    z0, z1, z2, z3 = p0 + s * a, p1 + s * b, p2 + s * c, p3 + s * d
+    for i in range(1, n):
+        a, b, c, d = rhs(t + i * s, [z0, z1, z2, z3])
+        p0, p1, p2, p3, z0, z1, z2, z3 = (z0, z1, z2, z3, p0 + s2 * a, p1 + s2 * b,
+                                          p2 + s2 * c, p3 + s2 * d)
+    a, b, c, d = rhs(t + n * s, [z0, z1, z2, z3])
+    return [0.5 * (z0 + p0 + s * a), 0.5 * (z1 + p1 + s * b), 0.5 * (z2 + p2 + s * c),
+            0.5 * (z3 + p3 + s * d)]
+
+
+def _extrapolate(rhs: Callable, t0: float, t1: float, y0: list[float], targets: list[float],
+                 rtol: float, atol: float, h: float) -> tuple[list[list[float]], float]:
+    """Gragg-Bulirsch-Stoer extrapolation from ``t0`` to ``t1`` in pure floats.
+
+    Each step of length H applies the modified midpoint rule with ``n = 2, 4, 6, ...``
+    substeps and extrapolates the results in ``(H / n)^2`` (Aitken-Neville); it is accepted
+    when the last two extrapolated columns differ by at most ``atol + rtol |y|`` in every
+    component (the error of the lower-order one: the higher-order one is kept). Steps end
+    exactly at each target and at ``t1`` (no interpolation; nothing is evaluated beyond
+    ``t1``). Returns the states at ``targets`` (increasing, in ``(t0, t1]``) and at ``t1``,
+    and the last step size (the next piece's first trial).
+    """
+    out: list[list[float]] = []
+    stops = [*targets, t1] if not targets or targets[-1] < t1 else list(targets)
+    t, y = t0, list(y0)
+    midpoint = _midpoint4 if len(y) == 4 else _midpoint
+    steps = 0
+    for stop in stops:
+        while t < stop:
+            last = stop - t <= h * (1.0 + 1e-9)
+            hh = stop - t if last else h
+            f0 = rhs(t, y)
+            rows: list[list[list[float]]] = []
+            accepted = None
+            for j, n in enumerate(_STEPS):
+                s = hh / n
+                row = [midpoint(rhs, t, y, f0, s, n)]
+                for k in range(1, j + 1):
+                    r = 1.0 / ((n / _STEPS[j - k]) ** 2 - 1.0)
+                    row.append([a + (a - b) * r
+                                for a, b in zip(row[k - 1], rows[j - 1][k - 1], strict=True)])
+                rows.append(row)
+                if j >= _MIN_COLUMN:
+                    err = 0.0
+                    for a, b, c in zip(row[j], row[j - 1], y, strict=True):
+                        e = abs(a - b) / (atol + rtol * max(abs(a), abs(c)))
+                        if not e <= err:  # also catches NaN
+                            err = e if e == e else math.inf
+                    if err <= 1.0:
+                        accepted = (row[j], err, j)
+                        break
+            steps += 1
+            if steps > _MAX_STEPS:
+                raise _StepFailure("too many steps")
+            if accepted is None:
+                h = 0.25 * hh
+                if h <= 1e-12 * max(1.0, abs(t)):
+                    raise _StepFailure("step size underflow")
+                continue
+            y, err, j = accepted
+            t = stop if last else t + hh
+            grow = 4.0 if err == 0.0 else min(4.0, max(0.25, 0.9 * err ** (-1.0 / (2 * j + 1))))
+            h = hh * grow if j < len(_STEPS) - 2 else 0.7 * hh
+        out.append(y)
+    return out, h
+
+
+def _extrapolate_array(rhs: Callable, t0: float, t1: float, y0: np.ndarray, rtol: float,
+                       atol: float, h: float) -> tuple[np.ndarray, float]:
+    """:func:`_extrapolate` for a state array (a system of many independent rods, e.g. the
+    scan of tip angles), without output points: the state at ``t1`` and the last step."""
+    t, y = t0, np.asarray(y0, dtype=float)
+    steps = 0
+    while t < t1:
+        last = t1 - t <= h * (1.0 + 1e-9)
+        hh = t1 - t if last else h
+        f0 = np.asarray(rhs(t, y), dtype=float)
+        rows: list[list[np.ndarray]] = []
+        accepted = None
+        with np.errstate(all="ignore"):
+            for j, n in enumerate(_STEPS):
+                s = hh / n
+                zp, z = y, y + s * f0
+                for i in range(1, n):
+                    zp, z = z, zp + (2.0 * s) * np.asarray(rhs(t + i * s, z), dtype=float)
+                row = [0.5 * (z + zp + s * np.asarray(rhs(t + hh, z), dtype=float))]
+                for k in range(1, j + 1):
+                    a = row[k - 1]
+                    row.append(a + (a - rows[j - 1][k - 1]) / ((n / _STEPS[j - k]) ** 2 - 1.0))
+                rows.append(row)
+                if j >= _MIN_COLUMN:
+                    e = np.abs(row[j] - row[j - 1]) / (atol + rtol * np.maximum(np.abs(row[j]),
+                                                                                 np.abs(y)))
+                    err = float(np.max(e)) if np.all(np.isfinite(e)) else math.inf
+                    if err <= 1.0:
+                        accepted = (row[j], err, j)
+                        break
+        steps += 1
+        if steps > _MAX_STEPS:
+            raise _StepFailure("too many steps")
+        if accepted is None:
+            h = 0.25 * hh
+            if h <= 1e-12 * max(1.0, abs(t)):
+                raise _StepFailure("step size underflow")
+            continue
+        y, err, j = accepted
+        t = t1 if last else t + hh
+        grow = 4.0 if err == 0.0 else min(4.0, max(0.25, 0.9 * err ** (-1.0 / (2 * j + 1))))
+        h = hh * grow if j < len(_STEPS) - 2 else 0.7 * hh
+    return y, h
+
+
+def _pieces_extrapolated(bound: Callable[[PieceInverse], Callable], pieces: list[PieceInverse],
+                         y0: list[float], grid: np.ndarray, rtol: float, atol: float,
+                         lsoda: Callable[[PieceInverse, list[float], list[float]], np.ndarray]
+                         ) -> np.ndarray:
+    """States on ``grid`` integrated piece by piece with :func:`_extrapolate` (a piece it
+    gives up on is integrated by ``lsoda(piece, y, times)``, which reports failures)."""
+    out = np.full((grid.size, len(y0)), np.nan)
+    out[0] = y0
+    y = [float(v) for v in y0]
+    gl = grid.tolist()
+    lo = np.searchsorted(grid, [p.lo for p in pieces], side="right").tolist()
+    hi = np.searchsorted(grid, [p.hi for p in pieces], side="right").tolist()
+    lo[0], hi[-1] = 1, grid.size
+    h = min(p.hi - p.lo for p in pieces)
+    vector = len(y0) > 8 and grid.size == 2  # a system of many rods, ends only
+    for p, a, b in zip(pieces, lo, hi, strict=True):
+        targets = [min(v, p.hi) for v in gl[a:b]]
+        try:
+            if vector:
+                end, h = _extrapolate_array(bound(p), p.lo, p.hi, np.asarray(y), rtol, atol,
+                                            min(h, p.hi - p.lo))
+                ys = [end.tolist()]
+            else:
+                ys, h = _extrapolate(bound(p), p.lo, p.hi, y, targets, rtol, atol,
+                                     min(h, p.hi - p.lo))
+        except _StepFailure:
+            log.debug("extrapolation gave up on [%g, %g]: LSODA", p.lo, p.hi)
+            times = [p.lo, *targets]
+            if times[-1] < p.hi:
+                times.append(p.hi)
+            arr = lsoda(p, y, times)
+            ys = arr[1:].tolist()
+            h = min(p.hi - p.lo for p in pieces)
+        if b > a:
+            out[a:b] = ys[:b - a]
+        y = list(ys[-1])
+    return out
+
+
 def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[PieceInverse],
                   y0: list[float], grid: np.ndarray, rtol: float, atol: float,
-                  explain: Callable[[], str | None] | None = None, critical: bool = False
-                  ) -> np.ndarray:
+                  explain: Callable[[], str | None] | None = None, critical: bool = False,
+                  extrapolate: bool = False) -> np.ndarray:
     """:func:`_odeint` on ``grid`` (increasing, from ``pieces[0].lo``), piece by piece.
 
     Each piece of the law is integrated by its own call (the integrator restarts at every
@@ -208,6 +395,14 @@ def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[Pie
     that is a single constant piece is one call, exactly as a homogeneous law. With
     ``critical`` (a field law) every piece, even a single one, is integrated with its end as
     LSODA's critical point, so the law is never evaluated beyond its interval.
+
+    With ``extrapolate`` (a field law of several pieces, a right-hand side of a few plain
+    floats) the pieces are integrated by Gragg-Bulirsch-Stoer extrapolation in pure Python
+    (:func:`_extrapolate`, the same local error test ``atol + rtol |y|`` in every component,
+    steps ending at every output point and break): LSODA's restart at each break, from order 1
+    and a tiny step, costs more than the whole piece. A piece it gives up on (a step size
+    underflow or more than 2000 steps: a stiff or runaway piece) is handed to LSODA, whose
+    failure is reported as before.
     """
     def bound(p: PieceInverse) -> Callable:
         rhs = make_rhs(p)
@@ -223,6 +418,25 @@ def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[Pie
 
     if len(pieces) == 1 and not critical:
         return _odeint(bound(pieces[0]), y0, grid, rtol, atol, explain)
+
+    def lsoda(p: PieceInverse, y: list[float], times: list[float]) -> np.ndarray:
+        # tcrit: LSODA never steps past the piece's end (it would otherwise overshoot and
+        # interpolate back, evaluating this piece's law beyond its interval)
+        with warnings.catch_warnings():  # failures are reported below, as errors
+            warnings.simplefilter("ignore", ODEintWarning)
+            ys, info = odeint(bound(p), y, times, rtol=rtol, atol=atol, tfirst=True,
+                              full_output=True, mxstep=20000, tcrit=[p.hi])
+        if info["message"] != "Integration successful.":
+            why = explain() if explain is not None else None
+            raise ShootingError(
+                f"the rod integration failed ({info['message'].strip()}) on s in "
+                f"[{grid[-1] - p.hi:.6g}, {grid[-1] - p.lo:.6g}]: "
+                + (why or "loosen rtol/atol or check that the law is finite on the loads' "
+                   "moment range"))
+        return ys
+
+    if extrapolate:
+        return _pieces_extrapolated(bound, pieces, y0, grid, rtol, atol, lsoda)
     out = np.full((grid.size, len(y0)), np.nan)
     out[0] = y0
     y = list(y0)
@@ -231,25 +445,13 @@ def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[Pie
     lo = np.searchsorted(grid, [p.lo for p in pieces], side="right").tolist()
     hi = np.searchsorted(grid, [p.hi for p in pieces], side="right").tolist()
     lo[0], hi[-1] = 1, grid.size
-    with warnings.catch_warnings():  # failures are reported below, as errors
-        warnings.simplefilter("ignore", ODEintWarning)
-        for p, a, b in zip(pieces, lo, hi, strict=True):
-            times = [p.lo, *grid[a:b].tolist()]
-            if times[-1] < p.hi:
-                times.append(p.hi)
-            # tcrit: LSODA never steps past the piece's end (it would otherwise overshoot
-            # and interpolate back, evaluating this piece's law beyond its interval)
-            ys, info = odeint(bound(p), y, times, rtol=rtol, atol=atol, tfirst=True,
-                              full_output=True, mxstep=20000, tcrit=[p.hi])
-            if info["message"] != "Integration successful.":
-                why = explain() if explain is not None else None
-                raise ShootingError(
-                    f"the rod integration failed ({info['message'].strip()}) on s in "
-                    f"[{grid[-1] - p.hi:.6g}, {grid[-1] - p.lo:.6g}]: "
-                    + (why or "loosen rtol/atol or check that the law is finite on the loads' "
-                       "moment range"))
-            out[a:b] = ys[1:1 + b - a]
-            y = ys[-1].tolist()
+    for p, a, b in zip(pieces, lo, hi, strict=True):
+        times = [p.lo, *grid[a:b].tolist()]
+        if times[-1] < p.hi:
+            times.append(p.hi)
+        ys = lsoda(p, y, times)
+        out[a:b] = ys[1:1 + b - a]
+        y = ys[-1].tolist()
     return out
 
 
@@ -284,6 +486,20 @@ def _flattening(law: Law, qmax: float, ratio: float = 1e-2) -> str | None:
             "Use method='collocation', a law whose stiffness stays positive on curvatures "
             f"[{klo:.3g}, {khi:.3g}] (e.g. a fit constrained to a positive stiffness or "
             "extended linearly beyond its data), or smaller loads")
+
+
+def _compliances(law: Any, pieces: list[PieceInverse]) -> dict[int, float]:
+    """``1 / EI`` of each piece (by id) whose section law is a :class:`LinearLaw` with a
+    constant factor: the scan's system of all tip angles then takes its curvatures as one
+    product instead of one call per angle (the same ``q / EI``)."""
+    if not is_field_law(law):
+        return {id(pieces[0]): 1.0 / float(law.EI)} if type(law) is LinearLaw else {}
+    sections = list(reversed(law.pieces()))  # the fast pieces run from the tip
+    if len(sections) != len(pieces):
+        return {}
+    return {id(p): 1.0 / (float(sec.law.EI) * float(sec.factor))
+            for p, sec in zip(pieces, sections, strict=True)
+            if type(sec.law) is LinearLaw and not callable(sec.factor)}
 
 
 def _tip_components(tip_angle: float, fx: float, fy: float) -> tuple[float, float]:
@@ -340,6 +556,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
     kscale = curvature_scale(law, qmax)
     fast = field_inverse(law, L, qmax, max(atol, rtol * kscale))
     pieces, table_err = fast.pieces, fast.error
+    compliance = _compliances(law, pieces)
     count = [0]
 
     def explain() -> str | None:
@@ -365,7 +582,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         # In the frame where the tip angle is zero the global force is rotated by -t.
         gx, gy = (fx, fy) if follower else _tip_components(t, fx, fy)
         y = odeint_pieces(shoot_rhs(gx, gy), pieces, [mz, 0.0, 0.0, 1.0], grid,
-                          tol, tol * 1e-2, explain, field)
+                          tol, tol * 1e-2, explain, field, extrapolate=field)
         y[:, 1] += t  # the tip-angle-zero frame back to the global one
         return y
 
@@ -397,27 +614,39 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
             return float(y[-1, 1]) + t
 
         def clamp_angles(ts: np.ndarray) -> np.ndarray:
-            """Clamp angles of the tip angles ``ts``: one by one for a homogeneous law; for a
-            field law all at once (one integration per interval of the system of all tip
-            angles), since the per-interval restarts make separate integrations costly."""
-            if not field:
-                return np.array([clamp_angle(t) for t in ts])
+            """Clamp angles of the tip angles ``ts``, all at once: one integration (per
+            interval of a field law) of the system of all tip angles. Only their signs are
+            used (to bracket the roots, which are then refined one by one at ``rtol``). A
+            homogeneous law's system gets at most ``_SCAN_STEPS`` steps (a runaway angle
+            would make every angle pay for its 20000): beyond, the angles are integrated one
+            by one, as the system's failure is reported then."""
             c0, s0 = np.cos(ts), np.sin(ts)
             gx, gy = c0 * fx + s0 * fy, -s0 * fx + c0 * fy
             k = ts.size
 
             def make(p: PieceInverse) -> Callable:
                 kap = p.kappa
+                c = compliance.get(id(p))
 
                 def rhs(_sp: float, y: np.ndarray) -> np.ndarray:
                     th = y[k:]
-                    u = np.array([kap(v) for v in y[:k].tolist()])
+                    u = (y[:k] * c if c is not None
+                         else np.array([kap(v) for v in y[:k].tolist()]))
                     return np.concatenate([-np.sin(th) * gx + np.cos(th) * gy, -u])
 
                 return rhs
 
-            y = odeint_pieces(make, pieces, [mz] * k + [0.0] * k, ends, 1e-6, 1e-8, explain,
-                              True)
+            y0 = [mz] * k + [0.0] * k
+            if not field:
+                with warnings.catch_warnings():  # a failure falls back to one by one
+                    warnings.simplefilter("ignore", ODEintWarning)
+                    ys, info = odeint(make(pieces[0]), y0, ends, rtol=1e-6, atol=1e-8,
+                                      tfirst=True, full_output=True, mxstep=_SCAN_STEPS)
+                if info["message"] == "Integration successful.":
+                    return ys[-1, k:] + ts
+                return np.array([clamp_angle(t) for t in ts])
+            y = odeint_pieces(make, pieces, y0, ends, 1e-6, 1e-8, explain, True,
+                              extrapolate=True)
             return y[-1, k:] + ts
 
         # scan the tip angles; where it finds no stable root (two close roots between samples
@@ -493,7 +722,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         order = np.argsort(sp)
         grid = np.concatenate([[0.0], sp[order]])
         y = odeint_pieces(make_rhs, pieces, [mz, 0.0, 0.0, 0.0], grid, rt, at, explain,
-                          field)[1:]
+                          field, extrapolate=field)[1:]
         out = np.empty((4, sp.size))
         out[:, order] = y.T
         return out

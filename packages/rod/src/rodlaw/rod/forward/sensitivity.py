@@ -8,13 +8,14 @@ Formulation: the Chebyshev collocation of :mod:`.collocation` (one element per i
 the law, ``n + 1`` Lobatto nodes per element; the equilibrium ``d/ds psi(theta', s) + Fy
 cos(theta) - Fx sin(theta) = 0`` at the interior nodes, ``theta(0) = 0``, theta and the moment
 continuous at the interfaces, ``psi(theta'(L), L) = M`` at the tip). Its discrete residual
-``R(theta, p)`` is solved by Newton's method with a sparse LU factorization, and the
+``R(theta, p)`` is solved by Newton's method with a banded LU factorization (LAPACK
+``dgbtrf``: the Jacobian's bandwidths are ``n + 1`` below and ``n`` above the diagonal), and the
 sensitivity is the implicit-function derivative of that discrete solution,
 
     d theta / d p = -R_theta^{-1} R_p,
 
-with the sparse LU factorization of ``R_theta`` at the converged theta (one solve with m
-right-hand sides; when the last Newton step was below 1e-3 of the step tolerance, the
+with the LU factorization of ``R_theta`` at the converged theta (one solve with m
+right-hand sides; when the last Newton step was below the step tolerance, the
 factorization of the iterate before it, which differs from it by that step). The positions
 are the exact Chebyshev integrals of the tangent ``(cos theta, sin theta)`` per element, a
 linear map ``W`` of the nodal tangents, so
@@ -45,8 +46,8 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import chebyshev as C
 from scipy.fft import dct
+from scipy.linalg.lapack import dgbtrf, dgbtrs
 from scipy.sparse import csc_matrix
-from scipy.sparse.linalg import splu
 
 from .._checks import vector3
 from ..fastlaw import probing
@@ -65,9 +66,9 @@ _FIRST_NODES = 8
 #: Largest Newton iterations from a start.
 _MAX_NEWTON = 30
 
-#: A final Newton step below this fraction of the step tolerance reuses its factorization for
-#: the sensitivity (the Jacobian moves by that step: a relative change of order 1e-3 tol).
-_REUSE = 1e-3
+#: A final Newton step below this fraction of the step tolerance reuses the factorization
+#: before it for the sensitivity (the Jacobian moves by that step: relative change ~ tol).
+_REUSE = 1.0
 
 
 @dataclass
@@ -183,6 +184,45 @@ def _pattern(m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return out
 
 
+@lru_cache(maxsize=32)
+def _band_index(m: int, n: int) -> np.ndarray:
+    """Flat indices into LAPACK band storage (``2 kl + ku + 1`` rows, ``kl = n + 1``,
+    ``ku = n``) of the collocation Jacobian's entries, in the order :meth:`_Discrete.jacobian`
+    builds them (diagonal blocks, moment continuity, theta continuity)."""
+    size = m * (n + 1)
+    blk = (np.arange(m) * (n + 1))[:, None, None]
+    ii = np.arange(n + 1)
+    rows_b = np.broadcast_to(blk + ii[None, :, None], (m, n + 1, n + 1))
+    cols_b = np.broadcast_to(blk + ii[None, None, :], (m, n + 1, n + 1))
+    start = np.arange(1, m) * (n + 1)
+    rows_m = np.repeat(start, n + 1)
+    cols_m = ((start - (n + 1))[:, None] + ii[None, :]).ravel()
+    rows_t = np.arange(m - 1) * (n + 1) + n
+    rows = np.concatenate([rows_b.ravel(), rows_m, rows_t])
+    cols = np.concatenate([cols_b.ravel(), cols_m, rows_t + 1])
+    kl, ku = n + 1, n
+    out = (kl + ku + rows - cols) * size + cols
+    out.setflags(write=False)
+    return out
+
+
+class _BandLU:
+    """LU factorization (partial pivoting) of the collocation Jacobian in band storage
+    (LAPACK ``dgbtrf``; bandwidths ``n + 1`` below and ``n`` above the diagonal)."""
+
+    def __init__(self, band: np.ndarray, kl: int, ku: int) -> None:
+        self.lu, self.piv, info = dgbtrf(band, kl, ku, overwrite_ab=1)
+        if info > 0:
+            raise RuntimeError("Factor is exactly singular")
+        self.kl, self.ku = kl, ku
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``A^{-1} b`` for b of shape (size,) or (size, k)."""
+        rhs = np.asarray(b, dtype=float)
+        x, _ = dgbtrs(self.lu, self.kl, self.ku, rhs.reshape(rhs.shape[0], -1), self.piv)
+        return x.reshape(rhs.shape)
+
+
 @lru_cache(maxsize=16)
 def _integration(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Row maps of nodal values to the integral from the element start (x = 1): (n+2, n+1)
@@ -211,14 +251,31 @@ class _Discrete:
         self.elem = np.repeat(np.arange(m), n + 1)
         self.size = m * (n + 1)
         self._order, self._indices, self._indptr = _pattern(m, n)
+        self._band = _band_index(m, n)
         self._interior = np.zeros((m, n + 1), dtype=bool)
         self._interior[:, 1:n] = True
+        # a linear law per interval: psi = EI_k kappa, evaluated without the law's dispatch
+        ei = _linear_stiffness(law)
+        self._ei = None if ei is None else np.repeat(ei, n + 1).reshape(m, n + 1)
+        self._linear: tuple[np.ndarray, np.ndarray] | None = None
+        if ei is not None:  # R_theta's entries but the diagonal's force term: constant
+            unit, fixed, elem, where = _linear_entries(self)
+            self._linear = (unit * ei[elem] + fixed, where)
 
     def _q(self, th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         kappa = (th @ self.dx.T) * self.scale[:, None]
+        if self._ei is not None:
+            return kappa, self._ei * kappa
         q = np.asarray(self.law.moment(kappa.ravel(), self.s, interval=self.elem),
                        dtype=float).reshape(th.shape)
         return kappa, q
+
+    def _stiffness(self, th: np.ndarray) -> np.ndarray:
+        if self._ei is not None:
+            return self._ei
+        kappa = (th @ self.dx.T) * self.scale[:, None]
+        return np.asarray(self.law.stiffness(kappa.ravel(), self.s, interval=self.elem),
+                          dtype=float).reshape(th.shape)
 
     def residual(self, theta: np.ndarray) -> np.ndarray:
         m, n = self.m, self.n
@@ -232,15 +289,37 @@ class _Discrete:
         return r.ravel()
 
     def jacobian(self, theta: np.ndarray) -> csc_matrix:
+        """R_theta (sparse, CSC)."""
+        return csc_matrix((self._entries(theta)[self._order], self._indices, self._indptr),
+                          shape=(self.size, self.size))
+
+    def factor(self, theta: np.ndarray) -> _BandLU:
+        """The LU factorization of R_theta in band storage (its bandwidths are n + 1 below
+        and n above the diagonal, whatever m)."""
+        n = self.n
+        band = np.zeros((3 * n + 4) * self.size)
+        band[self._band] = self._entries(theta)
+        return _BandLU(band.reshape(3 * n + 4, self.size), n + 1, n)
+
+    def _entries(self, theta: np.ndarray, force: bool = True, k: np.ndarray | None = None
+                 ) -> np.ndarray:
+        """The nonzero entries of R_theta in the order of :func:`_band_index` (without
+        ``force``: without the tip force's term on the diagonal; ``k``: the nodal stiffness,
+        default the law's)."""
         m, n, dx = self.m, self.n, self.dx
         th = theta.reshape(m, n + 1)
-        kappa = (th @ dx.T) * self.scale[:, None]
-        k = np.asarray(self.law.stiffness(kappa.ravel(), self.s, interval=self.elem),
-                       dtype=float).reshape(m, n + 1)
+        if force and k is None and self._linear is not None:  # only the force term varies
+            base, where = self._linear
+            out = base.copy()
+            out[where] += -(self.fy * np.sin(th[:, 1:n]) + self.fx * np.cos(th[:, 1:n])).ravel()
+            return out
+        if k is None:
+            k = self._stiffness(th)
         blocks = (dx[None, :, :] * k[:, None, :]) @ dx * (self.scale**2)[:, None, None]
-        diag = -(self.fy * np.sin(th) + self.fx * np.cos(th))
-        idx = np.arange(n + 1)
-        blocks[:, idx, idx] += diag
+        if force:
+            diag = -(self.fy * np.sin(th) + self.fx * np.cos(th))
+            idx = np.arange(n + 1)
+            blocks[:, idx, idx] += diag
         # constraint rows: clamp, moment continuity at the starts, theta continuity at the
         # ends, the tip moment
         blocks[:, 0, :] = (k[:, 0] * self.scale)[:, None] * dx[0]
@@ -250,9 +329,7 @@ class _Discrete:
         blocks[:-1, n, n] = 1.0
         blocks[-1, n, :] = k[-1, n] * self.scale[-1] * dx[n]
         cross_m = (-(k[:-1, n] * self.scale[:-1])[:, None] * dx[n][None, :]).ravel()
-        data = np.concatenate([blocks.ravel(), cross_m, -np.ones(m - 1)])
-        return csc_matrix((data[self._order], self._indices, self._indptr),
-                          shape=(self.size, self.size))
+        return np.concatenate([blocks.ravel(), cross_m, -np.ones(m - 1)])
 
     def parameter_derivative(self, theta: np.ndarray) -> np.ndarray:
         """R_p of shape (size, m): d R / d log c_k (psi scaled by c_k on element k)."""
@@ -270,6 +347,9 @@ class _Discrete:
 
     def position_map(self, s: np.ndarray) -> np.ndarray:
         """W of shape (len(s), size): positions (x or y) = W @ (cos or sin of nodal theta)."""
+        return _station_maps(self, s)[0]
+
+    def _position_map(self, s: np.ndarray) -> np.ndarray:
         m, n = self.m, self.n
         ic, full = _integration(n)
         e = np.clip(np.searchsorted(self.edges, s, side="right") - 1, 0, m - 1)
@@ -293,7 +373,7 @@ class _Discrete:
                 # the last step was at round-off: the factorization at the previous iterate is
                 # the Jacobian at the solution to that size
                 return theta, lu, it, True
-            lu = splu(self.jacobian(theta))
+            lu = self.factor(theta)
             if done:
                 return theta, lu, it, True
             if it == _MAX_NEWTON:
@@ -493,6 +573,48 @@ def planar_sensitivity(rod: Rod, force: Any, moment: Any, stations: Any, *,
     return sol, jac
 
 
+_LINEAR: dict[tuple[bytes, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _linear_entries(level: _Discrete) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For linear laws, R_theta's entries without the force term are ``unit * EI[elem] +
+    fixed`` (each entry is an element's EI times geometry, or a constant of the constraint
+    rows); also the positions of the interior diagonal among the entries. Cached per edges
+    and nodes (read-only)."""
+    key = (level.edges.tobytes(), level.n)
+    hit = _LINEAR.get(key)
+    if hit is not None:
+        return hit
+    m, n = level.m, level.n
+    zero = np.zeros(level.size)
+    fixed = level._entries(zero, force=False, k=np.zeros((m, n + 1)))
+    unit = level._entries(zero, force=False, k=np.ones((m, n + 1))) - fixed
+    # the element whose EI each entry carries: its row's element (moment continuity rows
+    # carry the previous element's EI in their cross block, which lies in its columns)
+    blk = np.repeat(np.arange(m), (n + 1) ** 2)
+    elem = np.concatenate([blk, np.repeat(np.arange(m - 1), n + 1), np.zeros(m - 1, int)])
+    where = (np.arange(m)[:, None] * (n + 1) ** 2 + np.arange(1, n)[None, :] * (n + 2)).ravel()
+    out = (unit, fixed, elem, where)
+    for a in out:
+        a.setflags(write=False)
+    if len(_LINEAR) >= _MAPS_SIZE:
+        _LINEAR.pop(next(iter(_LINEAR)))
+    _LINEAR[key] = out
+    return out
+
+
+def _linear_stiffness(law: Any) -> np.ndarray | None:
+    """EI of each interval (force x length^2) when every interval's law is linear (a
+    PiecewiseLaw of LinearLaw, a SeparableLaw of a PiecewiseField and a LinearLaw); else None."""
+    if isinstance(law, SeparableLaw):
+        if isinstance(law.field, PiecewiseField) and type(law.base) is LinearLaw:
+            return np.asarray(law.field.values, dtype=float) * float(law.base.EI)
+        return None
+    if isinstance(law, PiecewiseLaw) and all(type(lw) is LinearLaw for lw in law.laws):
+        return np.array([lw.EI for lw in law.laws], dtype=float)
+    return None
+
+
 def _log_factors(law: Any) -> np.ndarray | None:
     """The log stiffness factors of a law whose intervals are linear laws or a separable law
     with a piecewise field; None if the law does not give them."""
@@ -510,11 +632,34 @@ def _positions(level: _Discrete, theta: np.ndarray, s: np.ndarray) -> np.ndarray
 
 
 def _theta_at(level: _Discrete, node_theta: np.ndarray, s: np.ndarray) -> np.ndarray:
-    m = level.m
+    return _station_maps(level, s)[1] @ node_theta.ravel()
+
+
+#: Station maps of recent (edges, nodes, stations): a fit solves the same loads many times.
+_MAPS: dict[tuple[bytes, int, bytes], tuple[np.ndarray, np.ndarray]] = {}
+_MAPS_SIZE = 64
+
+
+def _station_maps(level: _Discrete, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(W, T) at the stations ``s``, each of shape (len(s), size): positions (x or y) =
+    W @ (cos or sin of the nodal theta), theta = T @ nodal theta (cached, read-only)."""
+    s = np.ascontiguousarray(s, dtype=float)
+    key = (level.edges.tobytes(), level.n, s.tobytes())
+    hit = _MAPS.get(key)
+    if hit is not None:
+        return hit
+    m, n = level.m, level.n
     e = np.clip(np.searchsorted(level.edges, s, side="right") - 1, 0, m - 1)
     x = np.clip(1.0 - 2.0 * (s - level.edges[e]) / level.h[e], -1.0, 1.0)
-    a = node_theta @ _coefficient_matrix(level.n).T  # (m, n+1) coefficients per element
-    return np.sum(C.chebvander(x, level.n) * a[e], axis=1)
+    t = np.zeros((s.size, m, n + 1))
+    t[np.arange(s.size), e, :] = C.chebvander(x, n) @ _coefficient_matrix(n)
+    out = (level._position_map(s), t.reshape(s.size, level.size))
+    for a in out:
+        a.setflags(write=False)
+    if len(_MAPS) >= _MAPS_SIZE:
+        _MAPS.pop(next(iter(_MAPS)))
+    _MAPS[key] = out
+    return out
 
 
 def _resample(node_theta: np.ndarray, level: _Discrete) -> np.ndarray:
