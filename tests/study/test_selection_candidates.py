@@ -12,12 +12,19 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rodlaw.estimators import SCENE_CANDIDATES, fit_output_error
+from rodlaw.estimators import SCENE_CANDIDATES, fit_output_error, fit_output_error_field
 from rodlaw.estimators.service import SHAPE_RULE, SHARED_CV_RULE
 from rodlaw.rod import Rod, solve_forward
 from rodlaw.study import Scene
-from rodlaw.study.pipeline import OUTPUT_ERROR, ROD_ATOL, ROD_RTOL, compute_study
+from rodlaw.study.pipeline import (
+    OUTPUT_ERROR,
+    OUTPUT_ERROR_FIELD,
+    ROD_ATOL,
+    ROD_RTOL,
+    compute_study,
+)
 from rodlaw.study.report_md import render_report
+from rodlaw.study.scene import SceneError
 from rodlaw.viz import centerline_error
 
 CALIBRATION = [{"force": [0.0, 0.012, 0.0]},
@@ -25,14 +32,15 @@ CALIBRATION = [{"force": [0.0, 0.012, 0.0]},
                {"force": [-0.003, 0.006, 0.0], "moment": [0.0, 0.0, -0.03]}]
 
 
-def scene(calibration: list[dict[str, Any]], **lattice: Any) -> Scene:
+def scene(calibration: list[dict[str, Any]], field: str = "auto", **lattice: Any) -> Scene:
     return Scene.from_dict({
         "name": "candidates",
         "lattice": {"cells": 10, **lattice},
         "calibration": calibration,
         "validation": [{"force": [-0.003, 0.009, 0.0], "moment": [0.0, 0.0, 0.01]},
                        {"force": [0.0, 0.017, 0.0]}],
-        "estimators": {"use": ["polynomial", "stiffness-field"], "output_error": "linear"},
+        "estimators": {"use": ["polynomial", "stiffness-field"], "output_error": "linear",
+                       "output_error_field": field},
     })
 
 
@@ -59,7 +67,7 @@ def test_output_error_is_a_candidate_of_the_shape_rule(three: Any) -> None:
     sel = three.metrics["selected"]
     assert sel["rule"] == SHAPE_RULE
     names = [c["estimator"] for c in sel["candidates"]]
-    assert names == ["polynomial", "stiffness-field", OUTPUT_ERROR]
+    assert names == ["polynomial", "stiffness-field", OUTPUT_ERROR, OUTPUT_ERROR_FIELD]
     oe = next(c for c in sel["candidates"] if c["estimator"] == OUTPUT_ERROR)
     assert oe["excluded"] is None and oe["score"] > 0 and oe["effective_parameters"] == 1
     assert "fitted to the centerlines" in oe["chosen"]
@@ -100,3 +108,39 @@ def test_with_one_load_output_error_is_listed_and_excluded_with_the_reason() -> 
     oe = next(c for c in sel["candidates"] if c["estimator"] == OUTPUT_ERROR)
     assert "fitted to the shapes, not to the samples" in oe["excluded"]
     assert sel["estimator"] != OUTPUT_ERROR
+
+
+def test_the_per_cell_output_error_fit_is_a_scored_candidate(three: Any) -> None:
+    entry = three.metrics["output_error_field"]
+    assert entry["run"] is True and len(entry["stiffness_profile"]["EI"]) == 10
+    sel = three.metrics["selected"]
+    cand = next(c for c in sel["candidates"] if c["estimator"] == OUTPUT_ERROR_FIELD)
+    assert cand["excluded"] is None and cand["score"] > 0
+    assert cand["effective_parameters"] == pytest.approx(entry["effective_parameters"])
+    assert len(entry["validation"]) == 2
+    sols = three.validation.predictions_of(OUTPUT_ERROR_FIELD)
+    assert sols is not None and all(s is not None for s in sols)
+    # the fold of held-out load 2, recomputed: refitted at the chosen penalty, predicted
+    cal, k = three.calibration, 1
+    rest = [j for j in range(3) if j != k]
+    fit = fit_output_error_field([(cal.measured[j].s, cal.measured[j].points) for j in rest],
+                                 [(cal.measured[j].force, cal.measured[j].moment)
+                                  for j in rest], n_cells=10, length=cal.length,
+                                 penalty=entry["penalty"])
+    law, ld, m = fit.to_law(), cal.scene.calibration[k], cal.measured[k]
+    sol = solve_forward(Rod(length=cal.length, bending=(law, law)), force=ld.force,
+                        moment=ld.moment, rtol=ROD_RTOL, atol=ROD_ATOL, stations=m.s)
+    e = centerline_error((m.s, m.points), sol, length=cal.length)[1]
+    fold = three.fits.shape_scores[OUTPUT_ERROR_FIELD]["folds"][k]
+    assert fold == pytest.approx(float(np.sqrt(np.mean(e * e))), rel=1e-6)
+    assert "One stiffness per cell" in render_report(three.metrics, rendered=False)
+
+
+def test_the_per_cell_output_error_fit_says_why_it_did_not_run() -> None:
+    one = compute_study(scene(CALIBRATION[:1]))
+    assert one.metrics["output_error_field"]["run"] is False
+    assert "3 or more calibration loads" in one.metrics["output_error_field"]["note"]
+    off = scene(CALIBRATION, field="none")
+    assert off.output_error_field == "none"
+    with pytest.raises(SceneError, match="output_error_field must be 'auto' or 'none'"):
+        scene(CALIBRATION, field="always")

@@ -715,6 +715,19 @@ def _study_lines(m: dict[str, Any], scene: Any, out_dir: Any) -> list[str]:
                      _pct_signed(oe.get('relative_to_EI_interior')),
                      "failed" if failed else _pct_or_na(max(rms, default=None)),
                      "failed" if failed else _pct_or_na(max(mx, default=None)), "no"))
+    oef = m.get("output_error_field") or {}
+    if oef.get("run"):  # the per-cell output-error fit: EI(0) per cell, so no single value
+        vals = oef.get("validation") or []
+        rms = [v["centerline_rms_error"] for v in vals if v.get("centerline_rms_error")
+               is not None]
+        mx = [v["centerline_max_error"] for v in vals if v.get("centerline_max_error")
+              is not None]
+        failed = len(rms) < len(vals)
+        rows.append(("output-error-field",
+                     f"per cell, {oef['effective_parameters']:.3g} effective parameters",
+                     "per cell", "n/a",
+                     "failed" if failed else _pct_or_na(max(rms, default=None)),
+                     "failed" if failed else _pct_or_na(max(mx, default=None)), "no"))
     width = [max(len(r[j]) for r in rows) for j in range(len(header))]
     table = ["  ".join(f"{c:<{width[j]}}" for j, c in enumerate(r)).rstrip() for r in rows]
     best = "; ".join(f"validation load {i + 1}: EI {_num(v['best_uniform']['EI'], '.6g')}"

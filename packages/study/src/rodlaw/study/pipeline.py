@@ -69,8 +69,9 @@ from rodlaw.viz import centerline_error
 from .scene import LoadSpec, Scene, SceneError, load_scene
 
 __all__ = ["EXCLUDED_ATOL", "EXCLUDED_METHOD", "EXCLUDED_RTOL", "LOO_MIN_CURVATURE_FRACTION",
-           "MAX_CENTERLINE_STRETCH", "OUTPUT_ERROR", "ROD_ATOL", "ROD_RTOL", "Calibration",
-           "CalibrationShapeError", "Fits", "GroundTruth", "Measured", "Study",
+           "MAX_CENTERLINE_STRETCH", "OUTPUT_ERROR", "OUTPUT_ERROR_FIELD", "ROD_ATOL",
+           "ROD_RTOL", "Calibration", "CalibrationShapeError", "Fits", "GroundTruth",
+           "Measured", "Study",
            "StudyConvergenceError", "StudyResult", "Timer", "Validation", "calibrate",
            "compute_study", "fit", "ground_truth", "run_study", "select_estimator",
            "to_metrics", "validate"]
@@ -104,6 +105,9 @@ EXCLUDED_METHOD, EXCLUDED_RTOL, EXCLUDED_ATOL = "shooting", 1e-6, 1e-8
 #: The name of the output-error law among the selection's candidates (``selected.estimator``
 #: may be it; its validation is ``metrics["output_error"]["validation"]``).
 OUTPUT_ERROR = "output-error"
+#: The name of the per-cell output-error fit among the candidates (``[estimators]
+#: output_error_field``; its entry is ``metrics["output_error_field"]``).
+OUTPUT_ERROR_FIELD = "output-error-field"
 #: The selection by leave-one-load-out shape error needs every fitted bending law calibrated
 #: without each load in turn: the other loads' largest |curvature| about each fitted axis must
 #: reach this fraction of all the loads' (else the selection keeps the default rule and
@@ -443,6 +447,67 @@ def _fit_output_error(family: str, measured: Sequence[Measured], inverses: Seque
                             samples=[inv.planar for inv in inverses])
 
 
+def _fit_output_error_field(scene: Scene, measured: Sequence[Measured],
+                            penalty: float | str = "auto") -> Any:
+    """:func:`rodlaw.estimators.fit_output_error_field`: one EI per lattice cell fitted to
+    these measured centerlines through the forward solver."""
+    from rodlaw.estimators import fit_output_error_field
+
+    return fit_output_error_field([(m.s, m.points) for m in measured],
+                                  [(m.force, m.moment) for m in measured],
+                                  n_cells=int(scene.lattice.cells),
+                                  length=float(scene.lattice.cells * scene.lattice.spacing),
+                                  penalty=penalty)
+
+
+def _output_error_field(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
+    """The per-cell output-error fit (``[estimators] output_error_field``): (fit or None,
+    ``metrics["output_error_field"]``). A candidate of the selection by shape, so it runs
+    with :data:`rodlaw.estimators.service.MIN_SHAPE_LOADS` or more planar x-y dead loads."""
+    from rodlaw.estimators.service import MIN_SHAPE_LOADS
+
+    entry: dict[str, Any] = {"mode": scene.output_error_field}
+    n = len(cal.measured)
+    why = None
+    if scene.output_error_field == "none":
+        why = "not requested ([estimators] output_error_field = \"none\")"
+    elif cal.plane != "xy":
+        why = "the per-cell output-error fit runs on planar x-y scenes only"
+    elif any(ld.follower for ld in scene.calibration):
+        why = "the per-cell output-error fit needs dead calibration loads (a follower is set)"
+    elif n < MIN_SHAPE_LOADS:
+        why = (f"a candidate of the selection by predicted shape, which needs "
+               f"{MIN_SHAPE_LOADS} or more calibration loads (this scene has {n}): from "
+               "fewer, the centerlines do not identify a stiffness per cell")
+    if why is not None:
+        entry.update({"run": False, "note": why})
+        return None, entry
+    try:
+        fit = _fit_output_error_field(scene, cal.measured)
+    except (ValueError, RuntimeError, ArithmeticError) as exc:
+        why = f"the fit failed: {type(exc).__name__}: {_short_error(str(exc))}"
+        log.error("per-cell output-error fit: %s", why)
+        entry.update({"run": False, "note": why})
+        return None, entry
+    edges = np.asarray(fit.edges, dtype=float)
+    profile = {"s": [float(v) for v in 0.5 * (edges[:-1] + edges[1:])],
+               "EI": [float(v) for v in fit.stiffness],
+               "band": [[float(a), float(b)] for a, b in fit.band],
+               "band_kind": "EI exp(-+2 sd(log EI)), Gauss-Newton covariance of the fit"}
+    error = _profile_error(profile, cal)
+    if error is not None:
+        profile["error_vs_reference"] = error
+    entry.update({
+        "run": True, "stiffness_profile": profile, "penalty": float(fit.penalty),
+        "penalty_rule": fit.penalty_rule, "penalty_reason": fit.penalty_reason,
+        "effective_parameters": float(fit.effective_parameters),
+        "calibration_centerline_rms_error": [float(v) for v in fit.centerline_rms],
+        "condition_number": float(fit.condition_number),
+        "unidentified_cells": [int(j) for j in fit.unidentified],
+        "iterations": int(fit.iterations), "seconds": float(fit.seconds)})
+    return fit, entry
+
+
 # ----------------------------------------------------------------------------- 5: validate
 def _predict(rod: Any, load: LoadSpec, s: np.ndarray, bounded: bool = False) -> Any:
     from rodlaw.rod import solve_forward
@@ -769,6 +834,8 @@ class Fits:
     shape_rule_note: str | None = None
     cv_scores: dict[str, dict[str, Any]] | None = None
     cv_note: str | None = None
+    output_error_field: Any = field(default=None, repr=False)
+    output_error_field_entry: dict[str, Any] = field(default_factory=dict)
 
     @property
     def names(self) -> list[str]:
@@ -801,6 +868,8 @@ class Validation:
     torsion_note : str or None
     output_error_predictions : list of RodSolution or None
         Per load, the output-error law's prediction (None: not run, or that load failed).
+    output_error_field_rows, output_error_field_predictions : list or None
+        The same for the per-cell output-error law (``metrics["output_error_field"]``).
     """
 
     equilibria: tuple[Any, ...] = field(repr=False)
@@ -814,12 +883,16 @@ class Validation:
     failures: list[str]
     torsion_note: str | None
     output_error_predictions: list[Any] | None = field(default=None, repr=False)
+    output_error_field_rows: list[dict[str, Any]] | None = None
+    output_error_field_predictions: list[Any] | None = field(default=None, repr=False)
 
     def predictions_of(self, name: str) -> list[Any] | None:
-        """Per validation load, the rod prediction of candidate ``name`` (an estimator, or
-        :data:`OUTPUT_ERROR`; None: no such candidate)."""
+        """Per validation load, the rod prediction of candidate ``name`` (an estimator,
+        :data:`OUTPUT_ERROR` or :data:`OUTPUT_ERROR_FIELD`; None: no such candidate)."""
         if name == OUTPUT_ERROR:
             return self.output_error_predictions
+        if name == OUTPUT_ERROR_FIELD:
+            return self.output_error_field_predictions
         return self.predictions.get(name)
 
 
@@ -1022,6 +1095,8 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
                                 cal.samples, list(cal.fit_axes)) for name in fitted}
     with timer("output_error"):
         oe_fit, oe_entry = _output_error(scene, cal)
+    with timer("output_error_field"):
+        oef_fit, oef_entry = _output_error_field(scene, cal)
     gj = _torsion_gj(cal.samples["twist"]) if cal.plane is None else None
     from rodlaw.estimators.service import MIN_SHAPE_LOADS
 
@@ -1036,7 +1111,16 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
         with timer("loo_selection"):
             shape_scores = _loo_shape_scores(cal, scene, fitted, reports, checks, gj)
             if oe_fit is not None:
-                shape_scores[OUTPUT_ERROR] = _loo_output_error(cal, scene, oe_fit)
+                shape_scores[OUTPUT_ERROR] = _loo_refits(
+                    cal, scene, OUTPUT_ERROR, float(len(oe_fit.params)),
+                    lambda rest: _fit_output_error(scene.output_error,
+                                                   [cal.measured[j] for j in rest],
+                                                   [cal.inverses[j] for j in rest]).law)
+            if oef_fit is not None:  # refitted at its chosen penalty (its size)
+                shape_scores[OUTPUT_ERROR_FIELD] = _loo_refits(
+                    cal, scene, OUTPUT_ERROR_FIELD, float(oef_fit.effective_parameters),
+                    lambda rest: _fit_output_error_field(
+                        scene, [cal.measured[j] for j in rest], oef_fit.penalty).to_law())
     cv_scores, cv_note = None, None
     if shape_scores is None:  # fewer loads: every candidate on the same law-space folds
         say(f"[3/6] cross-validation on shared folds: {len(fitted)} estimator(s)")
@@ -1045,7 +1129,8 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
     return Fits(calibration=cal, estimators=fitted, reports=reports, laws=laws,
                 failures=failures, checks=checks, output_error=oe_fit,
                 output_error_entry=oe_entry, torsion_gj=gj, shape_scores=shape_scores,
-                shape_rule_note=shape_note, cv_scores=cv_scores, cv_note=cv_note)
+                shape_rule_note=shape_note, cv_scores=cv_scores, cv_note=cv_note,
+                output_error_field=oef_fit, output_error_field_entry=oef_entry)
 
 
 def _shared_cv(cal: Calibration, reports: dict[str, dict[str, Any]],
@@ -1169,27 +1254,28 @@ def _loo_shape_scores(cal: Calibration, scene: Scene, fitted: dict[str, dict[str
     return out
 
 
-def _loo_output_error(cal: Calibration, scene: Scene, oe_fit: Any) -> dict[str, Any]:
-    """The output-error law's leave-one-load-out shape error (as :func:`_loo_shape_scores`):
-    refitted through the forward solver to the other loads' centerlines, load k predicted."""
+def _loo_refits(cal: Calibration, scene: Scene, name: str, effective: float,
+                refit: Callable[[list[int]], Any]) -> dict[str, Any]:
+    """A law fitted to the centerlines (output-error): its leave-one-load-out shape error (as
+    :func:`_loo_shape_scores`), ``refit(rest)`` giving the law refitted through the forward
+    solver to the centerlines of the calibration loads ``rest``, load k then predicted."""
     from rodlaw.rod import Rod
 
     entry: dict[str, Any] = {"score": None, "std_error": None,
-                             "effective_parameters": float(len(oe_fit.params)),
+                             "effective_parameters": effective,
                              "excluded": None, "folds": [], "warnings": []}
     for k, load in enumerate(scene.calibration):
         rest = [j for j in range(len(cal.measured)) if j != k]
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                fit = _fit_output_error(scene.output_error, [cal.measured[j] for j in rest],
-                                        [cal.inverses[j] for j in rest])
+                law = refit(rest)
             except (ValueError, RuntimeError, ArithmeticError) as exc:
                 entry["excluded"] = (f"its refit without calibration load {k + 1} failed: "
                                      f"{type(exc).__name__}: {_short_error(str(exc))}")
                 break
             m = cal.measured[k]
-            sol, err = _stable_prediction(Rod(length=cal.length, bending=(fit.law, fit.law)),
+            sol, err = _stable_prediction(Rod(length=cal.length, bending=(law, law)),
                                           load, m.s)
         _fold_warnings(caught, f"without calibration load {k + 1}", entry["warnings"])
         if sol is None:
@@ -1203,7 +1289,7 @@ def _loo_output_error(cal: Calibration, scene: Scene, oe_fit: Any) -> dict[str, 
         entry["score"] = float(e.mean())
         entry["std_error"] = float(e.std(ddof=1) / math.sqrt(e.size))
     else:
-        log.warning("%s: %s", OUTPUT_ERROR, entry["excluded"])
+        log.warning("%s: %s", name, entry["excluded"])
     return entry
 
 
@@ -1275,14 +1361,26 @@ def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
                 rms = row["centerline_rms_error"]
                 row["ratio_to_best_uniform"] = (rms / best if rms is not None and best
                                                 else None)
-    oe_rows, oe_sols = None, None
+    oe_rows, oe_sols, oef_rows, oef_sols = None, None, None, None
     if fits.output_error is not None:  # the output-error law against the validation lattices
         with timer("validate"):
-            oe_rows, oe_sols = _validate_output_error(fits, scene, centerlines, acc)
+            oe_rows, oe_sols = _validate_output_law(fits.output_error.law, "output-error law",
+                                                    scene, centerlines, acc, cal.length)
+        if not fits.output_error.success:
+            acc.failures.append(f"the output-error estimation "
+                                f"({fits.output_error_entry['family']}) did not converge: "
+                                f"{fits.output_error_entry['message']}")
+    if fits.output_error_field is not None:
+        with timer("validate"):
+            oef_rows, oef_sols = _validate_output_law(
+                fits.output_error_field.to_law(), "per-cell output-error law", scene,
+                centerlines, acc, cal.length)
     return Validation(equilibria=val_eqs, centerlines=centerlines, predictions=acc.predictions,
                       rows=acc.rows, own_failures=acc.own_failures, baselines=acc.baselines,
                       uniform=acc.uniform, output_error_rows=oe_rows, failures=acc.failures,
-                      torsion_note=torsion_note, output_error_predictions=oe_sols)
+                      torsion_note=torsion_note, output_error_predictions=oe_sols,
+                      output_error_field_rows=oef_rows,
+                      output_error_field_predictions=oef_sols)
 
 
 class _Accumulator:
@@ -1412,13 +1510,13 @@ def _baselines(i: int, ld: LoadSpec, s: np.ndarray, c: np.ndarray, cal: Calibrat
     return usol
 
 
-def _validate_output_error(fits: Fits, scene: Scene,
-                           centerlines: tuple[tuple[np.ndarray, np.ndarray], ...],
-                           acc: _Accumulator) -> tuple[list[dict[str, Any]], list[Any]]:
-    """The output-error law's prediction of each validation load: (rows, solutions)."""
+def _validate_output_law(law: Any, label: str, scene: Scene,
+                         centerlines: tuple[tuple[np.ndarray, np.ndarray], ...],
+                         acc: _Accumulator, length: float
+                         ) -> tuple[list[dict[str, Any]], list[Any]]:
+    """An output-error law's prediction of each validation load: (rows, solutions)."""
     from rodlaw.rod import Rod
 
-    oe_fit, length = fits.output_error, fits.calibration.length
     rows: list[dict[str, Any]] = []
     sols: list[Any] = []
     for i, (ld, (s, c), base) in enumerate(zip(scene.validation, centerlines, acc.baselines,
@@ -1431,15 +1529,14 @@ def _validate_output_error(fits: Fits, scene: Scene,
                         "centerline_rms_error": None, "centerline_max_error": None})
             rows.append(row)
             continue
-        sol, err = _stable_prediction(Rod(length=length, bending=(oe_fit.law, oe_fit.law)),
-                                      ld, s)
+        sol, err = _stable_prediction(Rod(length=length, bending=(law, law)), ld, s)
         sols.append(sol)
         if sol is None:
-            acc.failures.append(f"validation load {i + 1}: the output-error law's "
-                                f"prediction failed: {err}")
+            acc.failures.append(f"validation load {i + 1}: the {label}'s prediction failed: "
+                                f"{err}")
             row.update({"converged": False, "failed": err, "error": err,
                         "centerline_rms_error": None, "centerline_max_error": None})
-            log.error("output-error law, validation: the rod prediction failed: %s", err)
+            log.error("%s, validation: the rod prediction failed: %s", label, err)
         else:
             e = centerline_error((s, c), sol, length=length)[1]
             best = base["best_uniform"]["centerline_rms_error"]
@@ -1447,10 +1544,6 @@ def _validate_output_error(fits: Fits, scene: Scene,
                         "centerline_max_error": float(e.max()),
                         "ratio_to_best_uniform": _rms(e) / best if best else None})
         rows.append(row)
-    if not oe_fit.success:
-        acc.failures.append(f"the output-error estimation "
-                            f"({fits.output_error_entry['family']}) did not converge: "
-                            f"{fits.output_error_entry['message']}")
     return rows, sols
 
 
@@ -1505,6 +1598,17 @@ def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
                        "the shared law-space folds (it is a candidate of the selection by "
                        f"shape, with {MIN_SHAPE_LOADS} or more calibration loads)")
         exclusions[OUTPUT_ERROR] = why
+    if fits.output_error_field is not None and fits.shape_scores is not None:
+        order.append(OUTPUT_ERROR_FIELD)
+        oef = fits.output_error_field_entry
+        reports[OUTPUT_ERROR_FIELD] = {
+            "chosen": (f"one EI per cell fitted to the centerlines through the forward solver, "
+                       f"penalty {oef['penalty']:.3g} ({oef['penalty_rule']}; "
+                       f"{oef['effective_parameters']:.3g} effective parameters)"),
+            "n_coefficients": len(oef["stiffness_profile"]["EI"])}
+        exclusions[OUTPUT_ERROR_FIELD] = [
+            f"its prediction of {row['failed']}" for row in val.output_error_field_rows or []
+            if row.get("failed") and not str(row["failed"]).startswith("the validation")]
     if fits.shape_scores is not None:  # enough calibration loads: by predicted shape
         selected = select(reports, rule=SHAPE_RULE, exclusions=exclusions,
                           order=order, shape_scores=fits.shape_scores)
@@ -1726,6 +1830,9 @@ def to_metrics(cal: Calibration, fits: Fits, val: Validation, truth: GroundTruth
     models = sorted({row["model"] for rows in val.rows.values() for row in rows
                      if row.get("model")} | {b["model"] for b in val.baselines if b["model"]})
     oe_entry = dict(fits.output_error_entry)
+    oef_entry = dict(fits.output_error_field_entry)
+    if val.output_error_field_rows is not None:
+        oef_entry["validation"] = val.output_error_field_rows
     if val.output_error_rows is not None:
         oe_entry["validation"] = val.output_error_rows
     gj = fits.torsion_gj
@@ -1745,6 +1852,7 @@ def to_metrics(cal: Calibration, fits: Fits, val: Validation, truth: GroundTruth
                                                strict=True)],
         "ground_truth": truth.truth,
         "output_error": oe_entry,
+        "output_error_field": oef_entry,
         "torsion": ({"GJ": gj, "source": "twist samples" if gj is not None else "assumed",
                      "note": val.torsion_note} if cal.plane is None else None),
         "tolerances": {"lattice_rtol": 1e-10, "rod_rtol": ROD_RTOL, "rod_atol": ROD_ATOL,

@@ -507,6 +507,18 @@ def _validation_rows(metrics: dict[str, Any], i: int, base: dict[str, Any]
         else:
             rows.append([label, "failed", "", "", "", "",
                          _cell(r.get("failed") or r.get("error", ""))])
+    oef = metrics.get("output_error_field") or {}
+    if oef.get("run") and oef.get("validation"):
+        r = oef["validation"][i]
+        label = (f"output-error-field (one EI per cell, {oef['effective_parameters']:.3g} "
+                 "effective parameters, fitted through the forward solver)")
+        if r.get("converged"):
+            rows.append([label, f"{100 * r['centerline_rms_error']:.4f}%",
+                         f"{100 * r['centerline_max_error']:.4f}%", "",
+                         _g(r.get("ratio_to_best_uniform"), 3), base["model"], ""])
+        else:
+            rows.append([label, "failed", "", "", "", "",
+                         _cell(r.get("failed") or r.get("error", ""))])
     if bu["centerline_rms_error"] is None:
         rows.append(["uniform laws (best and homogenized)", "failed", "", "", "", "",
                      _cell(bu.get("error", ""))])
@@ -542,7 +554,28 @@ def _output_error_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
         else:
             lines += [f"Not run: {oe.get('note', '')}."]
         lines += [""]
-
+    oef = metrics.get("output_error_field") or {}
+    if oef:
+        lines += ["### One stiffness per cell, fitted to the centerlines", ""]
+        if oef.get("run"):
+            err = (oef["stiffness_profile"].get("error_vs_reference") or {})
+            lines += [
+                f"Each cell's EI fitted to all calibration centerlines at once through the "
+                f"forward solver with exact sensitivities (rodlaw.estimators."
+                f"fit_output_error_field), roughness penalty {oef['penalty']:.3g} chosen by "
+                f"{oef['penalty_rule']} ({_cell(oef['penalty_reason'])}), "
+                f"{oef['effective_parameters']:.3g} effective parameters, condition number "
+                f"of the centerline Jacobian {oef['condition_number']:.3g}, "
+                f"{len(oef['unidentified_cells'])} cell(s) not identified, "
+                f"{oef['seconds']:.3g} s."
+                + (f" Per-cell EI against the reference: {100 * err['rms_relative']:.2f}% RMS "
+                   f"({100 * err['rms_relative_interior']:.2f}% over the interior cells)."
+                   if err else ""),
+                "A candidate of the selection by shape; its validation errors are in the "
+                "tables above."]
+        else:
+            lines += [f"Not run: {oef.get('note', '')}."]
+        lines += [""]
     return lines
 
 

@@ -45,6 +45,10 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     # output_error = "linear"   # default "linear": also fit the law through the forward
     #                           # solver (rodlaw.estimators.fit_output_error); "cubic",
     #                           # "quintic" or "none"
+    # output_error_field = "auto" # default "auto": with 3 or more planar dead calibration
+    #                           # loads also fit one EI per cell to the centerlines
+    #                           # (rodlaw.estimators.fit_output_error_field), a candidate of
+    #                           # the selection by shape; "none"
 
 ``[measurement] stations`` measures the centerline (and frames) at fewer stations than the
 lattice has layers: ``stations = n`` keeps every ``cells / (n - 1)``-th station, the clamp and
@@ -468,6 +472,11 @@ class Scene:
         of the data). Default ``"linear"`` (one parameter, closed-form solves: ~20 ms); a
         cubic costs ~0.6 s on the paper scene, a quintic ~2 s. Planar scenes with dead
         calibration loads only (otherwise it is skipped, and the metrics say why).
+    output_error_field : {"auto", "none"}
+        The per-cell output-error fit (:func:`rodlaw.estimators.fit_output_error_field`, one
+        EI per lattice cell, penalty chosen by leave-one-load-out), a candidate of the
+        selection by predicted shape: ``"auto"`` (default) runs it on planar x-y scenes with
+        three or more dead calibration loads, ``"none"`` never.
     source : str
         Where the scene came from (``"builtin:paper"``, a path, or ``"python"``).
     """
@@ -481,6 +490,7 @@ class Scene:
     odd: bool = None  # type: ignore[assignment]  # None: the shared default
     clamp_cells: int = 0
     output_error: str = "linear"
+    output_error_field: str = "auto"
     source: str = field(default="python", compare=False)
 
     def __post_init__(self) -> None:
@@ -531,6 +541,9 @@ class Scene:
             raise SceneError(f"[estimators] output_error must be one of "
                              f"{', '.join(map(repr, OUTPUT_ERROR_FAMILIES))}, got "
                              f"{self.output_error!r}")
+        if self.output_error_field not in ("auto", "none"):
+            raise SceneError(f"[estimators] output_error_field must be 'auto' or 'none', got "
+                             f"{self.output_error_field!r}")
         self._check_stations()
         if self.measurement.frames is False:
             bad = [i + 1 for i, ld in enumerate(self.calibration) if not ld.planes]
@@ -607,7 +620,8 @@ class Scene:
             "measurement": self.measurement.to_dict(),
             "estimators": {"use": list(self.estimators), "odd": self.odd,
                            "clamp_cells": self.clamp_cells,
-                           "output_error": self.output_error},
+                           "output_error": self.output_error,
+                           "output_error_field": self.output_error_field},
         }
 
     @classmethod
@@ -646,7 +660,7 @@ _LATTICE = ("cells", "section", "spacing", "stiffness", "profile", "sequence", "
 _PROFILE_TABLE = ("random", "seed", "gradient")
 _LOAD = ("force", "moment", "follower")
 _MEASUREMENT = ("noise", "seed", "frames", "stations")
-_ESTIMATORS = ("use", "odd", "clamp_cells", "output_error")
+_ESTIMATORS = ("use", "odd", "clamp_cells", "output_error", "output_error_field")
 #: Law families of ``[estimators] output_error`` ("none": not run).
 OUTPUT_ERROR_FAMILIES = ("linear", "cubic", "quintic", "none")
 
@@ -872,6 +886,7 @@ def _parse_scene(data: Mapping[str, Any], *, name: str | None, source: str,
                  estimators=tuple(use) if use is not None else None,
                  odd=est.get("odd"), clamp_cells=est.get("clamp_cells", 0),
                  output_error=est.get("output_error", "linear"),
+                 output_error_field=est.get("output_error_field", "auto"),
                  source=source)
 
 
