@@ -37,7 +37,7 @@ def scene(calibration: list[dict[str, Any]], use: list[str]) -> Scene:
         "lattice": {"cells": 10, "sequence": "AAAGGGAAGG", "types": {"A": 0.8, "G": 1.2}},
         "calibration": calibration,
         "validation": [{"force": [-0.003, 0.009, 0.0], "moment": [0.0, 0.0, 0.01]}],
-        "estimators": {"use": use, "output_error": "none"},
+        "estimators": {"use": use, "output_error": "none", "output_error_field": "none"},
     })
 
 

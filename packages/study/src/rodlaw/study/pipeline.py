@@ -1110,17 +1110,7 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
             f"{len(cal.measured)} held-out calibration load(s)")
         with timer("loo_selection"):
             shape_scores = _loo_shape_scores(cal, scene, fitted, reports, checks, gj)
-            if oe_fit is not None:
-                shape_scores[OUTPUT_ERROR] = _loo_refits(
-                    cal, scene, OUTPUT_ERROR, float(len(oe_fit.params)),
-                    lambda rest: _fit_output_error(scene.output_error,
-                                                   [cal.measured[j] for j in rest],
-                                                   [cal.inverses[j] for j in rest]).law)
-            if oef_fit is not None:  # refitted at its chosen penalty (its size)
-                shape_scores[OUTPUT_ERROR_FIELD] = _loo_refits(
-                    cal, scene, OUTPUT_ERROR_FIELD, float(oef_fit.effective_parameters),
-                    lambda rest: _fit_output_error_field(
-                        scene, [cal.measured[j] for j in rest], oef_fit.penalty).to_law())
+            shape_scores.update(_loo_output_error_laws(cal, scene, oe_fit, oef_fit))
     cv_scores, cv_note = None, None
     if shape_scores is None:  # fewer loads: every candidate on the same law-space folds
         say(f"[3/6] cross-validation on shared folds: {len(fitted)} estimator(s)")
@@ -1131,6 +1121,24 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
                 output_error_entry=oe_entry, torsion_gj=gj, shape_scores=shape_scores,
                 shape_rule_note=shape_note, cv_scores=cv_scores, cv_note=cv_note,
                 output_error_field=oef_fit, output_error_field_entry=oef_entry)
+
+
+def _loo_output_error_laws(cal: Calibration, scene: Scene, oe_fit: Any, oef_fit: Any
+                           ) -> dict[str, dict[str, Any]]:
+    """The leave-one-load-out shape errors of the output-error laws that were fitted: the
+    law family refitted in full, the per-cell field at its chosen penalty (its size)."""
+    out: dict[str, dict[str, Any]] = {}
+    if oe_fit is not None:
+        out[OUTPUT_ERROR] = _loo_refits(
+            cal, scene, OUTPUT_ERROR, float(len(oe_fit.params)),
+            lambda rest: _fit_output_error(scene.output_error, [cal.measured[j] for j in rest],
+                                           [cal.inverses[j] for j in rest]).law)
+    if oef_fit is not None:
+        out[OUTPUT_ERROR_FIELD] = _loo_refits(
+            cal, scene, OUTPUT_ERROR_FIELD, float(oef_fit.effective_parameters),
+            lambda rest: _fit_output_error_field(scene, [cal.measured[j] for j in rest],
+                                                 oef_fit.penalty).to_law())
+    return out
 
 
 def _shared_cv(cal: Calibration, reports: dict[str, dict[str, Any]],
