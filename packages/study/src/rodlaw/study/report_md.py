@@ -497,28 +497,15 @@ def _validation_rows(metrics: dict[str, Any], i: int, base: dict[str, Any]
                      r.get("model", ""), ext_text])
     oe = metrics.get("output_error") or {}
     if oe.get("run"):
-        r = oe["validation"][i]
-        label = (f"output-error ({oe['family']}, EI(0) = {oe['stiffness_at_zero']:.6g}, "
-                 "fitted through the forward solver)")
-        if r.get("converged"):
-            rows.append([label, f"{100 * r['centerline_rms_error']:.4f}%",
-                         f"{100 * r['centerline_max_error']:.4f}%", "",
-                         _g(r.get("ratio_to_best_uniform"), 3), base["model"], ""])
-        else:
-            rows.append([label, "failed", "", "", "", "",
-                         _cell(r.get("failed") or r.get("error", ""))])
+        rows.append(_output_law_row(
+            f"output-error ({oe['family']}, EI(0) = {oe['stiffness_at_zero']:.6g}, fitted "
+            "through the forward solver)", oe["validation"][i], base["model"]))
     oef = metrics.get("output_error_field") or {}
     if oef.get("run") and oef.get("validation"):
-        r = oef["validation"][i]
-        label = (f"output-error-field (one EI per cell, {oef['effective_parameters']:.3g} "
-                 "effective parameters, fitted through the forward solver)")
-        if r.get("converged"):
-            rows.append([label, f"{100 * r['centerline_rms_error']:.4f}%",
-                         f"{100 * r['centerline_max_error']:.4f}%", "",
-                         _g(r.get("ratio_to_best_uniform"), 3), base["model"], ""])
-        else:
-            rows.append([label, "failed", "", "", "", "",
-                         _cell(r.get("failed") or r.get("error", ""))])
+        rows.append(_output_law_row(
+            f"output-error-field (one EI per cell, {oef['effective_parameters']:.3g} effective "
+            "parameters, fitted through the forward solver)", oef["validation"][i],
+            base["model"]))
     if bu["centerline_rms_error"] is None:
         rows.append(["uniform laws (best and homogenized)", "failed", "", "", "", "",
                      _cell(bu.get("error", ""))])
@@ -531,6 +518,15 @@ def _validation_rows(metrics: dict[str, Any], i: int, base: dict[str, Any]
                      f"{100 * hom['centerline_max_error']:.4f}%", "", "", base["model"],
                      ""])
     return rows
+
+
+def _output_law_row(label: str, r: dict[str, Any], model: str) -> list[str]:
+    """A validation table row of a law fitted to the centerlines (output-error)."""
+    if not r.get("converged"):
+        return [label, "failed", "", "", "", "", _cell(r.get("failed") or r.get("error", ""))]
+    return [label, f"{100 * r['centerline_rms_error']:.4f}%",
+            f"{100 * r['centerline_max_error']:.4f}%", "", _g(r.get("ratio_to_best_uniform"), 3),
+            model, ""]
 
 
 def _output_error_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
