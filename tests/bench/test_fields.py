@@ -82,6 +82,8 @@ def test_quick_sweep_gives_finite_rows(method: str) -> None:
     for r in rows:
         _finite_row(r)
         assert r["knob"] == task.kwargs["knob"] and "verdicts: per-cell " in r["note"]
+        # both bands are reported: the method's own and the one from the shapes
+        assert "own band" in r["note"] and "shapes band" in r["note"], r["note"]
     per_cell = [r for r in rows if r["case"].endswith("(per-cell EI)")]
     val = [r for r in rows if r["case"].endswith("(validation)")]
     assert len(per_cell) == len(val) == len(rows) // 2
@@ -107,18 +109,95 @@ def test_one_load_does_not_identify_the_per_cell_field(small: fields.FieldProble
                                 ("output-error field", "penalty", 1e-5)):
         est = fields.estimate(method, small, one, 0.0, knob, value)
         assert CELLS - 1 in est.not_identified, (method, est.not_identified)
-        ev = fields.evaluate(small, est)
-        cell, _ = fields.verdicts(ev["per_cell_error"], ev["coverage"], ev["flagged_cells"],
-                                  ev["validation_error"])
+        ev = fields.evaluate(small, est, one, 0.0)
+        cell, _ = fields.verdicts(ev["per_cell_error"], ev["shape_coverage"],
+                                  ev["flagged_cells"], ev["validation_error"])
         assert cell != "pass", (method, ev)
     # with the pure moment added every cell is loaded: the free end is identified
     three = fields.estimate("stiffness-field", small, fields.measured_shapes(small, 3, 0.0))
     assert CELLS - 1 not in three.not_identified
     # the typed law pools the cells of each type: one load identifies it
     typed = fields.estimate("typed", small, one)
-    ev = fields.evaluate(small, typed)
-    assert fields.verdicts(ev["per_cell_error"], ev["coverage"], ev["flagged_cells"],
+    ev = fields.evaluate(small, typed, one, 0.0)
+    assert fields.verdicts(ev["per_cell_error"], ev["shape_coverage"], ev["flagged_cells"],
                            ev["validation_error"]) == ("pass", "pass")
+
+
+def _given(p: fields.FieldProblem, stiffness: Any, band: Any, law_ei: Any,
+           typed: bool) -> fields.FieldEstimate:
+    """A fitted field given by hand: per-cell linear law ``law_ei``, centre and own band."""
+    import numpy as np
+
+    from rodlaw.rod import PiecewiseLaw
+
+    law = PiecewiseLaw.linear(np.linspace(0.0, p.length, p.cells + 1), law_ei)
+    return fields.FieldEstimate(np.asarray(stiffness, float), np.asarray(band, float), law, (),
+                                (), "given", cell_types=p.labels if typed else None)
+
+
+def test_the_per_cell_verdict_judges_the_shapes_band(small: fields.FieldProblem) -> None:
+    """The method's own band is reported, never trusted: the verdict takes the band that the
+    measured centerlines give at the fitted law (rodlaw.estimators.identifiability_from_shapes).
+
+    - a uniform law with a zero-width own band (it covers nothing of the two-type reference)
+      misses the shapes, so the shapes band is wide and covers the reference: flagged;
+    - a typed law 30 % too stiff with an own band [0.5, 2] x EI (it covers the reference)
+      is pinned by the shapes (one stiffness per type, identified) away from the reference:
+      silent, a precision it does not have;
+    - the exact typed law: pass, and its shapes band covers the reference.
+    """
+    import numpy as np
+
+    shapes = fields.measured_shapes(small, 3, 0.0)
+    ref = small.reference
+    mean = np.full(small.cells, ref.mean())
+    uniform = _given(small, mean, np.column_stack([mean, mean]), mean, typed=False)
+    ev = fields.evaluate(small, uniform, shapes, 0.0)
+    assert ev["shape_failure"] is None and ev["per_cell_error"] > fields.PER_CELL_LIMIT
+    assert ev["coverage"] < fields.BAND_COVERAGE <= ev["shape_coverage"]
+    assert fields.verdicts(ev["per_cell_error"], ev["shape_coverage"], ev["flagged_cells"],
+                           ev["validation_error"])[0] == "flagged"
+    # the same judged by its own band would be silent
+    assert fields.verdicts(ev["per_cell_error"], ev["coverage"], [], None)[0] == "silent"
+
+    wide = np.column_stack([0.5 * ref, 2.0 * ref])
+    stiff = _given(small, 1.3 * ref, 1.3 * wide, 1.3 * ref, typed=True)
+    ev = fields.evaluate(small, stiff, shapes, 0.0)
+    assert ev["per_cell_error"] > fields.PER_CELL_LIMIT
+    assert ev["shape_coverage"] < fields.BAND_COVERAGE <= ev["coverage"]
+    assert fields.verdicts(ev["per_cell_error"], ev["shape_coverage"], ev["flagged_cells"],
+                           ev["validation_error"])[0] == "silent"
+
+    exact = _given(small, ref, wide, ref, typed=True)
+    ev = fields.evaluate(small, exact, shapes, 0.0)
+    assert ev["per_cell_error"] <= fields.PER_CELL_LIMIT
+    assert ev["shape_coverage"] >= fields.BAND_COVERAGE
+    assert fields.verdicts(ev["per_cell_error"], ev["shape_coverage"], ev["flagged_cells"],
+                           ev["validation_error"]) == ("pass", "pass")
+
+
+def test_a_shapes_band_that_cannot_be_computed_is_said(small: fields.FieldProblem) -> None:
+    """A smooth law along s (not constant per cell) has no shapes band: the coverage is None,
+    the reason kept, and the verdict does not credit the own band in its place."""
+    import numpy as np
+
+    from rodlaw.rod import LinearLaw, SeparableLaw, SplineField
+
+    shapes = fields.measured_shapes(small, 3, 0.0)
+    ref = small.reference
+    ei = float(ref.mean())
+    law = SeparableLaw(SplineField([0.0, 0.0, small.length, small.length], [1.0, 1.0], 1),
+                       LinearLaw(ei))
+    est = fields.FieldEstimate(np.full(small.cells, ei), np.column_stack([0.5 * ref, 2 * ref]),
+                               law, (), (), "given")
+    with pytest.raises(ValueError, match="constant along s"):
+        fields.shape_band(small, est, shapes, 0.0)
+    ev = fields.evaluate(small, est, shapes, 0.0)
+    assert ev["shape_coverage"] is None and "constant along s" in ev["shape_failure"]
+    assert ev["coverage"] == 1.0 and ev["per_cell_error"] > fields.PER_CELL_LIMIT
+    assert ev["validation_error"] is not None  # the forward rod takes the law
+    assert fields.verdicts(ev["per_cell_error"], ev["shape_coverage"], ev["flagged_cells"],
+                           ev["validation_error"])[0] == "silent"
 
 
 def test_one_load_tensor_law_fails_loudly(small: fields.FieldProblem) -> None:
@@ -129,6 +208,8 @@ def test_one_load_tensor_law_fails_loudly(small: fields.FieldProblem) -> None:
     val = next(r for r in rows if r["case"].endswith("(validation)"))
     assert val["status"] == "failed" and "error" not in val
     assert "validation loud" in val["note"] and "prediction failed" in val["note"]
+    # no band is linearized at a law the law check excludes: said, and not counted
+    assert "shapes band not computed: the law check excludes the law" in val["note"]
     _, _, cells = field_map(rows)
     assert cells[(fields.map_method("tensor"), "loads", "1", "validation")].verdict == "loud"
 

@@ -107,6 +107,19 @@ def test_flattening_law_shooting_failure_names_the_stiffness() -> None:
     assert "method='collocation'" in msg and "smaller loads" in msg
 
 
+def test_flattening_law_in_3d_fails_within_a_bounded_effort() -> None:
+    """The 3-D shooting with the same law past its plateau (a load out of the principal
+    planes): the integrator's curvature runs away; each integration stops after its budget of
+    evaluations with an error that says why and what to change, instead of crawling on for
+    minutes (measured before the budget: more than 100 s in a study)."""
+    law = FlatteningLaw(kc=0.05, eps=1e-6)
+    rod = Rod(L, (law, law), torsion=LinearLaw(EI))
+    with pytest.raises((ShootingError, RuntimeError)) as info:
+        solve_forward(rod, force=(0, 0.02, 0.02), moment=(0.01, 0, 0), method="shooting")
+    msg = str(info.value)
+    assert "stiffness" in msg and ("smaller loads" in msg or "reduce the load" in msg)
+
+
 def test_flattening_law_within_its_stiff_range_is_solved() -> None:
     """The same law under loads that stay on its stiff part (|q| < 0.01 << 0.0625): shooting
     works and matches the collocation formulation."""

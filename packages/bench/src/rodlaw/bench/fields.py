@@ -45,9 +45,18 @@ The note says what was chosen, the per-cell verdict and the validation verdict
 most :data:`VALIDATION_LIMIT` (0.1 % of L), ``fail`` above, ``loud`` when the method raised a
 clear error (its fit or its prediction). Per-cell EI: ``pass`` within :data:`PER_CELL_LIMIT`
 (3 % RMS); above it ``flagged`` when the method says so (interior cells listed as not
-identified, or a band that covers the reference at least at :data:`BAND_COVERAGE` of the
-interior cells), else ``silent`` (it claims a precision it does not have); ``loud`` when it
-raised.
+identified) or when the *shapes band* covers the reference at least at :data:`BAND_COVERAGE`
+of the interior cells, else ``silent`` (it claims a precision it does not have); ``loud`` when
+it raised. The method's own band is not trusted for the verdict (it is a sample-space band:
+it can look precise and miss the reference); the shapes band (:func:`shape_band`) is what the
+measured centerlines determine of the field at the fitted law:
+:func:`rodlaw.estimators.identifiability_from_shapes` with the calibration loads, stations and
+measured shapes, ``noise`` the bench's (sigma = max(noise, the fitted rod's RMS residual on
+those shapes)), one parameter per cell (the typed law: one per type), a law with a table per
+cell tabulated, no candidate-load advice; none for a law that
+:func:`rodlaw.estimators.law_check` excludes (not a law to linearize at). The note gives the
+coverage of both bands (the own band's and the shapes band's); the shapes band is computed
+after the timed estimation (about 10-70 ms a law), outside the time columns.
 
 The stability map of the same methods (:func:`stability_tasks`, family ``stability``, case
 prefix :data:`rodlaw.bench.stability.FIELD_CASE_PREFIX`) varies one condition at a time from the
@@ -75,8 +84,8 @@ from .rod import Clock, join_notes, sci
 
 __all__ = ["BAND_COVERAGE", "CALIBRATION", "CONTRASTS", "FAMILY", "METHODS", "PER_CELL_LIMIT",
            "VALIDATION", "VALIDATION_LIMIT", "FieldEstimate", "FieldProblem", "estimate",
-           "evaluate", "map_method", "measured_shapes", "problem", "stability_tasks",
-           "sweep_method", "sweep_stability", "tasks", "verdicts"]
+           "evaluate", "map_method", "measured_shapes", "problem", "shape_band",
+           "stability_tasks", "sweep_method", "sweep_stability", "tasks", "verdicts"]
 
 log = logging.getLogger("rodlaw.bench")
 
@@ -95,6 +104,9 @@ VALIDATION = ((-0.001, 0.003, 0.0), (0.0, 0.0, 0.01))
 VALIDATION_LIMIT, PER_CELL_LIMIT, BAND_COVERAGE = 1e-3, 0.03, 0.8
 #: Curvature method of the inverse (the study's).
 INVERSE_METHOD = "tikhonov"
+#: Curvatures per table of a cell's law that is not linear (tensor) in the shapes band
+#: (``tabulate`` of :func:`rodlaw.estimators.identifiability_from_shapes`, as the study's).
+SHAPE_TABLE = 257
 #: Method -> (knob, full values, quick values); None is the method's own selection.
 METHODS: dict[str, tuple[str, tuple[Any, ...], tuple[Any, ...]]] = {
     "stiffness-field": ("alpha", (1e2, 1.0, 1e-2, 1e-4, 1e-6, 1e-8, None), (1e-2, None)),
@@ -279,6 +291,9 @@ class FieldEstimate:
         Why :func:`rodlaw.estimators.law_check` excludes the law (empty: it does not).
     chosen : str
         What the method chose (penalty, size).
+    cell_types : tuple of str or None
+        The type label per cell the method was given (typed): its shapes band is then in its
+        own parameters, one stiffness per type. None: one parameter per cell.
     """
 
     stiffness: NDArray[np.float64]
@@ -287,6 +302,7 @@ class FieldEstimate:
     not_identified: tuple[int, ...]
     excluded: tuple[str, ...]
     chosen: str
+    cell_types: tuple[str, ...] | None = None
 
 
 def _option(method: str, knob: str, value: Any) -> dict[str, Any]:
@@ -351,7 +367,8 @@ def estimate(method: str, p: FieldProblem,
     unid = ident.get("not_identified_cells", ident.get("not_identified", ()))
     return FieldEstimate(np.asarray(prof["EI"], float), np.asarray(prof["band"], float), law,
                          tuple(int(j) for j in unid), tuple(excluded),
-                         rep.chosen.split(" by ")[0][:160])
+                         rep.chosen.split(" by ")[0][:160],
+                         cell_types=p.labels if method == "typed" else None)
 
 
 def _validation_error(p: FieldProblem, est: FieldEstimate) -> float:
@@ -378,16 +395,84 @@ def _validation_error(p: FieldProblem, est: FieldEstimate) -> float:
     return float(np.sqrt(np.mean(d * d)))
 
 
-def evaluate(p: FieldProblem, est: FieldEstimate) -> dict[str, Any]:
-    """Per-cell error, band coverage, flags and the validation error of a fitted field.
+def shape_band(p: FieldProblem, est: FieldEstimate,
+               shapes: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
+               noise: float = 0.0) -> Any:
+    """What the measured centerlines determine of the fitted field: its shapes band.
+
+    :func:`rodlaw.estimators.identifiability_from_shapes` at the fitted law ``est.law``,
+    with the first ``len(shapes)`` loads of :data:`CALIBRATION`, the stations and the
+    measured centerlines ``shapes``, the noise per coordinate ``noise x h`` (sigma = max(noise,
+    the fitted rod's RMS residual on the shapes)), the band centred on ``est.stiffness``; one
+    parameter per cell, or per type when ``est.cell_types`` is set (an indicator basis, as
+    the study's :func:`rodlaw.study.run_study` does); a cell's law that is not linear
+    tabulated on :data:`SHAPE_TABLE` curvatures; no candidate-load advice.
+
+    Parameters
+    ----------
+    p : FieldProblem
+    est : FieldEstimate
+    shapes : sequence of (s, points)
+        The measured centerlines the method was fitted to (:func:`measured_shapes`), points
+        of shape (m + 1, 3).
+    noise : float
+        The bench's noise level (lattice spacings).
+
+    Returns
+    -------
+    rodlaw.estimators.ShapeIdentifiability
+        ``band`` of shape (m, 2) (force x length^2), ``identified``, ``sigma``.
+
+    Raises
+    ------
+    ValueError, RuntimeError, ArithmeticError
+        The law is not constant along s on each cell, or a solve failed.
+    """
+    from rodlaw.estimators import identifiability_from_shapes
+
+    kwargs: dict[str, Any] = {}
+    if est.cell_types is not None:
+        letters = sorted(set(est.cell_types))
+        kwargs["basis"] = np.array([[t == a for a in letters] for t in est.cell_types],
+                                   dtype=float)
+        kwargs["labels"] = letters
+    return identifiability_from_shapes(
+        est.law, list(CALIBRATION[:len(shapes)]), shapes[0][0], length=p.length,
+        noise=noise * p.spacing, shapes=[points for _, points in shapes], n_cells=p.cells,
+        stiffness=est.stiffness, candidate_loads=(), tabulate=SHAPE_TABLE, **kwargs)
+
+
+def _coverage(band: NDArray[np.float64], ref: NDArray[np.float64]) -> float:
+    """Fraction of the cells whose reference lies in ``band`` (shape (n, 2))."""
+    return float(np.mean((band[:, 0] <= ref) & (ref <= band[:, 1])))
+
+
+def evaluate(p: FieldProblem, est: FieldEstimate,
+             shapes: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
+             noise: float = 0.0) -> dict[str, Any]:
+    """Per-cell error, band coverages, flags and the validation error of a fitted field.
+
+    Parameters
+    ----------
+    p : FieldProblem
+    est : FieldEstimate
+        Fitted to ``shapes``.
+    shapes : sequence of (s, points)
+        The measured centerlines it was fitted to (for its shapes band, :func:`shape_band`).
+    noise : float
+        Their noise level (lattice spacings).
 
     Returns
     -------
     dict
         ``per_cell_error`` (interior RMS relative), ``coverage`` (fraction of interior cells
-        whose reference lies in the band), ``flagged_cells`` (interior cells said not
-        identified), ``validation_error`` (None if the prediction failed) and
-        ``validation_failure`` (why, or None).
+        whose reference lies in the method's own band), ``shape_coverage`` (the same for the
+        shapes band; None if it could not be computed, ``shape_failure`` then says why),
+        ``shape_band_factor`` (median over the interior cells of the shapes band's ``hi /
+        EI``; no shapes band for a law that :func:`rodlaw.estimators.law_check` excludes),
+        ``flagged_cells`` (interior cells said not identified), ``validation_error`` (None if
+        the prediction failed) and ``validation_failure`` (why, or None). The per-cell
+        verdict takes ``shape_coverage`` (:func:`verdicts`).
     """
     ref = p.reference
     if est.stiffness.shape != ref.shape:
@@ -395,13 +480,21 @@ def evaluate(p: FieldProblem, est: FieldEstimate) -> dict[str, Any]:
                          f"{ref.size}")
     lo, hi = p.margin, p.cells - p.margin
     rel = est.stiffness[lo:hi] / ref[lo:hi] - 1.0
-    band = est.band[lo:hi]
-    covered = (band[:, 0] <= ref[lo:hi]) & (ref[lo:hi] <= band[:, 1])
     out: dict[str, Any] = {
         "per_cell_error": float(np.sqrt(np.mean(rel * rel))),
-        "coverage": float(np.mean(covered)),
+        "coverage": _coverage(est.band[lo:hi], ref[lo:hi]),
+        "shape_coverage": None, "shape_band_factor": None, "shape_failure": None,
         "flagged_cells": [j for j in est.not_identified if lo <= j < hi],
         "validation_error": None, "validation_failure": None}
+    if est.excluded:  # no linearization at a law that is not one (and its solves crawl)
+        out["shape_failure"] = "the law check excludes the law"
+    else:
+        try:
+            band = np.asarray(shape_band(p, est, shapes, noise).band, dtype=float)[lo:hi]
+            out["shape_coverage"] = _coverage(band, ref[lo:hi])
+            out["shape_band_factor"] = float(np.median(band[:, 1] / est.stiffness[lo:hi]))
+        except _FAILURES as exc:
+            out["shape_failure"] = _why(exc)
     try:
         out["validation_error"] = _validation_error(p, est)
     except _FAILURES as exc:
@@ -417,6 +510,9 @@ def verdicts(per_cell_error: float | None, coverage: float | None,
     Per-cell: ``"pass"`` (error <= :data:`PER_CELL_LIMIT`), ``"flagged"`` (above, but interior
     cells are said not identified or the band covers the reference at >= :data:`BAND_COVERAGE`
     of the interior cells), ``"silent"`` (above, and neither), ``"loud"`` (the method raised).
+    ``coverage`` is that of the band judged: the bench passes the shapes band's
+    (``evaluate(...)["shape_coverage"]``, None when it could not be computed), never the
+    method's own.
     Validation: ``"pass"`` (<= :data:`VALIDATION_LIMIT`), ``"fail"``, or ``"loud"`` (raised, or
     the prediction failed: ``validation_error`` None).
     """
@@ -452,8 +548,18 @@ def _warned(caught: Sequence[warnings.WarningMessage]) -> list[str]:
     return list(dict.fromkeys(f"{w.category.__name__}: {w.message}"[:160] for w in caught))
 
 
+def _coverage_note(own: float | None, shape: float | None, factor: float | None,
+                   failure: str | None) -> str:
+    """What both bands cover of the interior cells' reference."""
+    shapes = ("shapes band not computed" + (f": {failure}" if failure else "")
+              if shape is None else f"shapes band (median factor {factor:.3g}) {shape:.0%}")
+    own_text = "-" if own is None else f"{own:.0%}"
+    return f"band coverage of interior cells: own band {own_text}, {shapes}"
+
+
 def _detail(ev: dict[str, Any], est: FieldEstimate) -> str:
-    parts = [f"band covers the reference at {ev['coverage']:.0%} of interior cells"]
+    parts = [_coverage_note(ev["coverage"], ev["shape_coverage"], ev["shape_band_factor"],
+                            ev["shape_failure"])]
     if est.not_identified:
         parts.append(f"not identified: cells {list(est.not_identified)[:12]}")
     if est.excluded:
@@ -479,8 +585,8 @@ def _point(method: str, knob: str, value: Any, noise: float, p: FieldProblem, n_
             return [row(FAMILY, method, _case(p, n_loads, noise, v), status="failed",
                         note=note, **common) for v in (False, True)]
         est: FieldEstimate = timing.result
-        ev = evaluate(p, est)
-    cell, val = verdicts(ev["per_cell_error"], ev["coverage"], ev["flagged_cells"],
+        ev = evaluate(p, est, shapes, noise)
+    cell, val = verdicts(ev["per_cell_error"], ev["shape_coverage"], ev["flagged_cells"],
                          ev["validation_error"])
     note = join_notes(f"verdicts: per-cell {cell}, validation {val}", f"chosen: {est.chosen}",
                       _detail(ev, est), "time: inverse + fit (output-error: the fit) from the "
@@ -587,49 +693,55 @@ class _MapResult:
 
 def _map_result(method: str, p: FieldProblem, n_loads: int, noise: float,
                 seeds: Sequence[int], knob: str | None, value: Any) -> _MapResult:
+    from .stability import run_seeds
+
     seeds = seeds if noise > 0 else seeds[:1]
     per_cell: dict[int, float] = {}
     vals: dict[int, float] = {}
     coverage: dict[int, float] = {}
+    shape_coverage: dict[int, float] = {}
+    shape_factor: dict[int, float] = {}
+    shape_failure: dict[int, str] = {}
     flagged: list[int] = []
-    raised: dict[int, str] = {}
     failed_prediction: dict[int, str] = {}
-    timing: Timing | None = None
     chosen: list[str] = []
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        for k, seed in enumerate(seeds):
-            shapes = measured_shapes(p, n_loads, noise, seed)
-            try:
-                if k == 0:
-                    timing = measure(lambda shapes=shapes: estimate(method, p, shapes, noise,
-                                                                    knob, value),
-                                     repeats=1, budget_s=0.0, warmup=False)
-                    est: FieldEstimate = timing.result
-                else:
-                    est = estimate(method, p, shapes, noise, knob, value)
-            except _FAILURES as exc:
-                raised[seed] = _why(exc)
-                continue
-            ev = evaluate(p, est)
-            chosen.append(est.chosen)
-            per_cell[seed], coverage[seed] = ev["per_cell_error"], ev["coverage"]
-            flagged += ev["flagged_cells"]
-            if ev["validation_error"] is None:
-                failed_prediction[seed] = ev["validation_failure"]
-            else:
-                vals[seed] = ev["validation_error"]
+
+    data = {seed: measured_shapes(p, n_loads, noise, seed) for seed in seeds}  # not timed
+
+    def run(seed: int) -> FieldEstimate:
+        return estimate(method, p, data[seed], noise, knob, value)
+
+    def judge(seed: int, est: FieldEstimate) -> None:
+        ev = evaluate(p, est, data[seed], noise)
+        chosen.append(est.chosen)
+        per_cell[seed], coverage[seed] = ev["per_cell_error"], ev["coverage"]
+        if ev["shape_coverage"] is None:
+            shape_failure[seed] = ev["shape_failure"]
+        else:
+            shape_coverage[seed] = ev["shape_coverage"]
+            shape_factor[seed] = ev["shape_band_factor"]
+        flagged.extend(ev["flagged_cells"])
+        if ev["validation_error"] is None:
+            failed_prediction[seed] = ev["validation_failure"]
+        else:
+            vals[seed] = ev["validation_error"]
+
+    timing, raised, caught = run_seeds(seeds, run, judge)
     cell_err = statistics.median(per_cell.values()) if per_cell else None
     cov = statistics.median(coverage.values()) if coverage else None
+    shape_cov = statistics.median(shape_coverage.values()) if shape_coverage else None
+    factor = statistics.median(shape_factor.values()) if shape_factor else None
     val_err = statistics.median(vals.values()) if vals and not failed_prediction else None
-    cell_v, val_v = verdicts(cell_err, cov, sorted(set(flagged)), val_err, raised=bool(raised))
+    cell_v, val_v = verdicts(cell_err, shape_cov, sorted(set(flagged)), val_err,
+                             raised=bool(raised))
     parts = [f"verdicts: per-cell {cell_v}, validation {val_v}"]
     if len(seeds) > 1:
         parts.append(f"median of {len(seeds)} seeds")
     parts += [f"seed {s} raised: {why}" for s, why in raised.items()]
     parts += [f"seed {s}: the prediction failed: {why}" for s, why in failed_prediction.items()]
-    if cov is not None:
-        parts.append(f"band covers the reference at {cov:.0%} of interior cells")
+    if per_cell:
+        parts.append(_coverage_note(cov, shape_cov, factor,
+                                    next(iter(shape_failure.values()), None)))
     if flagged:
         parts.append(f"not identified (interior): cells {sorted(set(flagged))[:12]}")
     if chosen:

@@ -75,7 +75,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -85,7 +85,7 @@ from .rod import Clock, join_notes, sci
 
 __all__ = ["CURVATURES", "FAMILY", "FIELD_CASE_PREFIX", "NOISES", "chart", "estimate",
            "field_case", "field_chart", "field_map", "field_summary_lines", "is_field_row",
-           "map_cells", "noise_case", "summary_lines", "sweep_method", "tasks",
+           "map_cells", "noise_case", "run_seeds", "summary_lines", "sweep_method", "tasks",
            "variant_missing", "write_field_map_csv", "write_map_csv"]
 
 log = logging.getLogger("rodlaw.bench")
@@ -117,6 +117,7 @@ LAW_REFERENCE = "EI_interior of rodlaw.lattice.stiffness_references (a2) of the 
 VALIDATION_REFERENCE = (f"the paper lattice under force {list(VAL_FORCE)}, moment "
                         f"{list(VAL_MOMENT)}")
 _FAILURES = (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError)
+_T = TypeVar("_T")
 
 
 def noise_case(noise: float, validation: bool = False) -> str:
@@ -310,6 +311,53 @@ def _aggregate(values: dict[int, float], failures: dict[int, str], seeds: Sequen
     return err, status, join_notes(*parts)
 
 
+def run_seeds(seeds: Sequence[int], estimate: Callable[[int], _T],
+              judge: Callable[[int, _T], None], *, repeats: int = 1, budget_s: float = 0.0,
+              warmup: bool = False
+              ) -> tuple[Timing | None, dict[int, str], list[warnings.WarningMessage]]:
+    """Estimate once per noise seed, the first timed, and judge each estimate.
+
+    Every warning raised meanwhile is recorded (``"always"``), none is shown.
+
+    Parameters
+    ----------
+    seeds : sequence of int
+        The noise seeds, in order.
+    estimate : callable seed -> estimate
+        The estimation from the measurement of that seed. The first seed's is timed with
+        :func:`rodlaw.bench.core.measure` (``repeats``, ``budget_s`` in s, ``warmup``).
+    judge : callable (seed, estimate) -> None
+        Records what the estimate is worth (not timed; it may catch its own failures).
+
+    Returns
+    -------
+    timing : Timing or None
+        Of the first seed's estimation (None: it failed).
+    raised : dict
+        Seed -> ``"Type: message"`` of an estimation that raised a failure (RuntimeError,
+        ValueError, ArithmeticError, LinAlgError); that seed is not judged.
+    caught : list of warnings.WarningMessage
+        Every warning of the estimations and judgements.
+    """
+    timing: Timing | None = None
+    raised: dict[int, str] = {}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for k, seed in enumerate(seeds):
+            try:
+                if k == 0:
+                    timing = measure(lambda seed=seed: estimate(seed), repeats=repeats,
+                                     budget_s=budget_s, warmup=warmup)
+                    result: _T = timing.result
+                else:
+                    result = estimate(seed)
+            except _FAILURES as exc:
+                raised[seed] = _why(exc)
+                continue
+            judge(seed, result)
+    return timing, raised, list(caught)
+
+
 def _point(curvature: str | None, estimator: str, noise: float, seeds: Sequence[int],
            repeats: int, budget_s: float) -> list[dict[str, Any]]:
     """The two rows (law, validation) of one method at one noise level."""
@@ -318,35 +366,27 @@ def _point(curvature: str | None, estimator: str, noise: float, seeds: Sequence[
     seeds = seeds if noise > 0 else seeds[:1]
     laws: dict[int, float] = {}
     vals: dict[int, float] = {}
-    law_fail: dict[int, str] = {}
     val_fail: dict[int, str] = {}
-    timing: Timing | None = None
     chosen: list[str] = []
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        for k, seed in enumerate(seeds):
-            s, points = measured(noise, seed)
 
-            def run(s: NDArray[np.float64] = s, points: NDArray[np.float64] = points
-                    ) -> Estimate:
-                return estimate(curvature, estimator, s, points)
+    data = {seed: measured(noise, seed) for seed in seeds}  # outside the timed estimation
 
-            try:
-                if k == 0:
-                    timing = measure(run, repeats=repeats, budget_s=budget_s,
-                                     warmup=estimator != "output-error")
-                    est: Estimate = timing.result
-                else:
-                    est = run()
-            except _FAILURES as exc:
-                law_fail[seed] = val_fail[seed] = f"the estimation failed: {_why(exc)}"
-                continue
-            laws[seed] = abs(est.ei0 / p.ei_interior - 1.0)
-            chosen.append(est.chosen)
-            try:
-                vals[seed] = predict(est.law, est.ei0)
-            except _FAILURES as exc:
-                val_fail[seed] = f"the prediction failed: {_why(exc)}"
+    def run(seed: int) -> Estimate:
+        return estimate(curvature, estimator, *data[seed])
+
+    def judge(seed: int, est: Estimate) -> None:
+        laws[seed] = abs(est.ei0 / p.ei_interior - 1.0)
+        chosen.append(est.chosen)
+        try:
+            vals[seed] = predict(est.law, est.ei0)
+        except _FAILURES as exc:
+            val_fail[seed] = f"the prediction failed: {_why(exc)}"
+
+    timing, raised, caught = run_seeds(seeds, run, judge, repeats=repeats, budget_s=budget_s,
+                                       warmup=estimator != "output-error")
+    law_fail = {seed: f"the estimation failed: {why}" for seed, why in raised.items()}
+    val_fail = {seed: law_fail.get(seed) or val_fail[seed] for seed in seeds
+                if seed in law_fail or seed in val_fail}
     warned = _warned(caught)
     picked = "chosen: " + ", ".join(dict.fromkeys(chosen)) if chosen else ""
     time_note = "time: the estimation of the first seed"
@@ -563,9 +603,7 @@ def chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str], *,
 
     from rodlaw.viz import save_figure
 
-    p = Path(path)
-    if p.suffix.lower() not in (".png", ".svg", ".pdf"):
-        raise ValueError(f"path {str(p)!r}: use a .png, .svg or .pdf file")
+    p = _chart_path(path)
     methods, noises, cells, unavailable = map_cells(rows)
     if not methods:
         raise ValueError("no stability row to chart")
@@ -607,10 +645,8 @@ def chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str], *,
                     ax.text(j, i, text, ha="center", va="center", fontsize=7,
                             color="#D55E00", fontweight="bold")
                 elif c.error is not None:
-                    rgba = cmap(norm(max(c.error, lo)))
-                    dark = 0.299 * rgba[0] + 0.587 * rgba[1] + 0.114 * rgba[2] < 0.55
                     ax.text(j, i, _fmt(c.error), ha="center", va="center", fontsize=7,
-                            color="white" if dark else "black")
+                            color=_text_color(cmap, norm, max(c.error, lo)))
         ax.set_xticks(range(n_n), [_level(nz) for nz in noises] or [""])
         ax.set_yticks(range(n_m), methods)
         ax.set_xlabel("noise (std per coordinate, lattice spacings h)")
@@ -626,10 +662,34 @@ def chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str], *,
     return save_figure(fig, p, dpi=fig.dpi)
 
 
+def _chart_path(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a Path, checked to end in .png, .svg or .pdf (a ValueError otherwise)."""
+    p = Path(path)
+    if p.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise ValueError(f"path {str(p)!r}: use a .png, .svg or .pdf file")
+    return p
+
+
+def _text_color(cmap: Callable[[Any], Any], norm: Callable[[float], Any], value: float) -> str:
+    """``"white"`` on a dark cell colour (luma < 0.55), else ``"black"``."""
+    rgba = cmap(norm(value))
+    dark = 0.299 * rgba[0] + 0.587 * rgba[1] + 0.114 * rgba[2] < 0.55
+    return "white" if dark else "black"
+
+
 def _cmap(name: str) -> Callable[[Any], Any]:
     from matplotlib import colormaps
 
     return colormaps[name].with_extremes(bad="0.9")  # type: ignore[no-any-return]
+
+
+def _cell_text(error: float | None, mark: str, *, skipped: bool, mark_first: bool) -> str:
+    """A summary table's cell: ``"-"`` when skipped, else the error (2 significant digits) and
+    the mark (either may be empty), the mark first or last, separated by a space."""
+    if skipped:
+        return "-"
+    parts = ["" if error is None else f"{error:.2g}", mark]
+    return " ".join(x for x in (parts[::-1] if mark_first else parts) if x)
 
 
 def summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -639,10 +699,10 @@ def summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         return []
 
     def text(c: Cell | None) -> str:
-        if c is None or c.status == "skipped":
+        if c is None:
             return "-"
-        value = "" if c.error is None else f"{c.error:.2g}"
-        return value if c.status == "ok" else f"**failed**{' ' + value if value else ''}"
+        return _cell_text(c.error, "" if c.status == "ok" else "**failed**",
+                          skipped=c.status == "skipped", mark_first=True)
 
     lines = ["Law error |EI(0)/EI_interior - 1| / validation centerline RMS / L, per method "
              "(rows) and noise in h (columns); also in `stability.csv` and `stability.png`:",
@@ -787,9 +847,7 @@ def field_chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str],
 
     from rodlaw.viz import save_figure
 
-    p = Path(path)
-    if p.suffix.lower() not in (".png", ".svg", ".pdf"):
-        raise ValueError(f"path {str(p)!r}: use a .png, .svg or .pdf file")
+    p = _chart_path(path)
     methods, values, cells = field_map(rows)
     if not methods:
         raise ValueError("no row of the map of laws along s to chart")
@@ -845,9 +903,7 @@ def field_chart(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str],
                     elif c.error is None:
                         color = "black"
                     else:
-                        rgba = cmap(norm(max(c.error, lo)))
-                        dark = 0.299 * rgba[0] + 0.587 * rgba[1] + 0.114 * rgba[2] < 0.55
-                        color = "white" if dark else "black"
+                        color = _text_color(cmap, norm, max(c.error, lo))
                     ax.text(j, i, f"{value}\n{c.verdict}".strip(), ha="center", va="center",
                             fontsize=6, color=color,
                             fontweight="bold" if c.verdict != "pass" else "normal")
@@ -877,11 +933,10 @@ def field_summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         return []
 
     def text(c: FieldCell | None) -> str:
-        if c is None or c.verdict == "skipped":
+        if c is None:
             return "-"
-        value = "" if c.error is None else f"{c.error:.2g} "
-        mark = c.verdict if c.verdict == "pass" else f"**{c.verdict}**"
-        return f"{value}{mark}"
+        return _cell_text(c.error, c.verdict if c.verdict == "pass" else f"**{c.verdict}**",
+                          skipped=c.verdict == "skipped", mark_first=False)
 
     lines = ["Laws along s (two-type lattice; per-cell EI interior RMS relative / validation "
              "centerline RMS / L, each with its verdict: validation pass <= 0.1% of L, fail "

@@ -1717,6 +1717,10 @@ def _shape_identifiability(name: str, fits: Fits) -> tuple[dict[str, Any] | None
     law = fits.laws.get(name, {}).get(cal.primary)
     if why is None and law is None:
         why = "the estimator gave no law"
+    if why is None and fits.checks.get(name, {}).get("excluded"):
+        # its forward solves would fail slowly (a non-monotone law: ~9 s), for a law that is
+        # never selected
+        why = "not assessed: the law check excludes this law from the selection"
     if why is not None:
         return {"run": False, "note": why}, None
     from rodlaw.estimators import identifiability_from_shapes

@@ -228,41 +228,50 @@ def _is_pair(obj: Any) -> bool:
         return False
 
 
-def _one_case(obj: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
-    if hasattr(obj, "kappa") and hasattr(obj, "moment"):
-        k, q = obj.kappa, obj.moment
+def _one_case(obj: Any, where: str, second: str = "moment") -> tuple[np.ndarray, np.ndarray]:
+    """(kappa, ``second``) of one load case: a LawSamples (attributes ``kappa`` and ``second``)
+    or a pair of 1-D arrays; ``second`` is ``"moment"`` (law charts) or ``"s"`` (heat maps)."""
+    if hasattr(obj, "kappa") and hasattr(obj, second):
+        k, v = obj.kappa, getattr(obj, second)
     elif _is_pair(obj):
-        k, q = obj
+        k, v = obj
     else:
-        raise ValueError(f"{where} must be a LawSamples or a (kappa, moment) pair of 1-D "
+        raise ValueError(f"{where} must be a LawSamples or a (kappa, {second}) pair of 1-D "
                          f"arrays, got {type(obj).__name__}")
-    k, q = np.asarray(k, dtype=float), np.asarray(q, dtype=float)
-    if k.ndim != 1 or k.shape != q.shape:
-        raise ValueError(f"{where}: kappa and moment must be 1-D arrays of the same length, got "
-                         f"shapes {k.shape} and {q.shape}")
+    k, v = np.asarray(k, dtype=float), np.asarray(v, dtype=float)
+    if k.ndim != 1 or k.shape != v.shape:
+        raise ValueError(f"{where}: kappa and {second} must be 1-D arrays of the same length, "
+                         f"got shapes {k.shape} and {v.shape}")
     if k.size == 0:
         raise ValueError(f"{where} is empty (no samples)")
-    if not (np.all(np.isfinite(k)) and np.all(np.isfinite(q))):
-        raise ValueError(f"{where}: kappa and moment must be finite")
-    return k, q
+    if not (np.all(np.isfinite(k)) and np.all(np.isfinite(v))):
+        raise ValueError(f"{where}: kappa and {second} must be finite")
+    return k, v
+
+
+def _sample_cases(samples: Any, second: str, empty_hint: str = ""
+                  ) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(label, kappa, ``second``) per load case from a LawSamples, a (kappa, ``second``) pair,
+    or a sequence or mapping of them (see `_one_case`)."""
+    if isinstance(samples, Mapping):
+        items = [(str(k), v, f"samples[{k!r}]") for k, v in samples.items()]
+    elif hasattr(samples, "kappa") or _is_pair(samples):
+        items = [("samples", samples, "samples")]
+    elif isinstance(samples, Sequence) and not isinstance(samples, str | bytes):
+        items = [(f"load case {i + 1}", v, f"samples[{i}]") for i, v in enumerate(samples)]
+    else:
+        raise ValueError(f"samples must be a LawSamples, a (kappa, {second}) pair, or a sequence "
+                         f"or mapping of them, got {type(samples).__name__}")
+    if not items:
+        raise ValueError(f"samples is empty (no load case){empty_hint}")
+    return [(label, *_one_case(v, where, second)) for label, v, where in items]
 
 
 def _law_cases(samples: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """(label, kappa, moment) per load case."""
     if samples is None:
         raise ValueError("samples is empty (None)")
-    if isinstance(samples, Mapping):
-        items = [(str(k), v, f"samples[{k!r}]") for k, v in samples.items()]
-    elif hasattr(samples, "kappa") or _is_pair(samples):
-        items = [("samples", samples, "samples")]
-    elif isinstance(samples, Sequence):
-        items = [(f"load case {i + 1}", v, f"samples[{i}]") for i, v in enumerate(samples)]
-    else:
-        raise ValueError("samples must be a LawSamples, a (kappa, moment) pair, or a sequence "
-                         f"or mapping of them, got {type(samples).__name__}")
-    if not items:
-        raise ValueError("samples is empty (no load case)")
-    return [(label, *_one_case(v, where)) for label, v, where in items]
+    return _sample_cases(samples, "moment")
 
 
 def _default_name(est: Any) -> str:
@@ -1242,34 +1251,7 @@ def _psi_evaluator(law: Any) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
 def _heat_samples(samples: Any) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """(label, kappa, s) per load case: LawSamples (``kappa``, ``s``), (kappa, s) pairs, or a
     sequence or mapping of them."""
-    def one(obj: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
-        if hasattr(obj, "kappa") and hasattr(obj, "s"):
-            k, s = obj.kappa, obj.s
-        elif _is_pair(obj):
-            k, s = obj
-        else:
-            raise ValueError(f"{where} must be a LawSamples or a (kappa, s) pair of 1-D arrays, "
-                             f"got {type(obj).__name__}")
-        k, s = np.asarray(k, dtype=float), np.asarray(s, dtype=float)
-        if k.ndim != 1 or k.shape != s.shape or k.size == 0:
-            raise ValueError(f"{where}: kappa and s must be 1-D arrays of the same length >= 1, "
-                             f"got shapes {k.shape} and {s.shape}")
-        if not (np.all(np.isfinite(k)) and np.all(np.isfinite(s))):
-            raise ValueError(f"{where}: kappa and s must be finite")
-        return k, s
-
-    if isinstance(samples, Mapping):
-        items = [(str(n), v, f"samples[{n!r}]") for n, v in samples.items()]
-    elif hasattr(samples, "kappa") or _is_pair(samples):
-        items = [("samples", samples, "samples")]
-    elif isinstance(samples, Sequence) and not isinstance(samples, str | bytes):
-        items = [(f"load case {i + 1}", v, f"samples[{i}]") for i, v in enumerate(samples)]
-    else:
-        raise ValueError("samples must be a LawSamples, a (kappa, s) pair, or a sequence or "
-                         f"mapping of them, got {type(samples).__name__}")
-    if not items:
-        raise ValueError("samples is empty (no load case); pass None for no samples")
-    return [(label, *one(v, where)) for label, v, where in items]
+    return _sample_cases(samples, "s", "; pass None for no samples")
 
 
 def law_heatmap_chart(law: Any, s_range: Any, kappa_range: Any,
@@ -1317,8 +1299,7 @@ def law_heatmap_chart(law: Any, s_range: Any, kappa_range: Any,
     resolution : (int, int), default (240, 160)
         Cells of the map along s and along kappa, each >= 2.
     title, xlabel, ylabel : str, optional
-    figsize : (float, float), default (7, 4.5)
-        Inches.
+    figsize : (float, float) in inches, default (7, 4.5)
     dpi : float, default 150
 
     Returns

@@ -29,8 +29,12 @@ law's inverse is tabulated once per solve on the moment range the loads can
 reach, ``|q| <= |M| + |F| L`` (:mod:`rodlaw.rod.fastlaw`).
 
 A law that varies along s (:mod:`rodlaw.rod.fields`) is integrated interval by interval
-(:func:`odeint_pieces`): LSODA restarts at each break, which is its critical point, so no
-step straddles a jump; the scan of tip angles integrates all of them as one system.
+(:func:`odeint_pieces`), so no step straddles a jump: by Gragg-Bulirsch-Stoer extrapolation
+in pure floats (:func:`_extrapolate`; a restart costs nothing, where LSODA restarts from order
+1 and a tiny step at each break), LSODA taking over a piece the extrapolation gives up on.
+The scan of tip angles integrates all of them as one system (a homogeneous law's with LSODA
+and at most ``_SCAN_STEPS`` steps, else one by one; only the signs are used, so the roots,
+refined one by one, are the same).
 """
 
 from __future__ import annotations
@@ -198,8 +202,8 @@ def curvature_scale(law: Any, qmax: float) -> float:
 
 
 #: Largest LSODA steps of the scan's system of all tip angles (homogeneous laws), measured
-#: at most ~200 where every angle integrates; beyond, the angles go one by one.
-_SCAN_STEPS = 500
+#: at most 213 where every angle integrates; beyond, the angles go one by one.
+_SCAN_STEPS = 300
 #: Step numbers of the modified midpoint rule in the extrapolation (Deuflhard's sequence).
 _STEPS = (2, 4, 6, 8, 10, 12, 14, 16)
 #: Extrapolation columns needed before a step is accepted (the error estimate is the

@@ -513,12 +513,42 @@ class _Shooter:
                 return _make_rhs(kap, force)
 
             y0 = np.concatenate([p_tip, moment, np.zeros(3)])
-        sol = self._integrate(make, y0, rtol, atol, dense)
+        budget = [_MAX_RHS_EVALS]
+
+        def counted(kap: Any, kap_d: Any) -> Callable:
+            rhs = make(kap, kap_d)
+
+            def f(t: float, yv: Any) -> Any:
+                budget[0] -= 1
+                if budget[0] < 0:
+                    raise _WorkExceeded
+                return rhs(t, yv)
+            return f
+
+        try:
+            sol = self._integrate(counted, y0, rtol, atol, dense)
+        except _WorkExceeded:
+            self.nfev += _MAX_RHS_EVALS
+            raise RuntimeError(
+                f"integration of the rod failed: more than {_MAX_RHS_EVALS} evaluations of the "
+                "equations in one integration (the curvature runs away: the law's stiffness "
+                "nearly vanishes on the moments this load reaches); use a law whose stiffness "
+                "stays positive, smaller loads, or looser rtol/atol") from None
         self.nfev += int(sol.nfev)
         if sol.status != 0:
             raise RuntimeError(f"integration of the rod failed: {sol.message}; loosen rtol/atol "
                                "or reduce the load")
         return sol
+
+
+#: The most evaluations of the equations one integration may spend (a smooth 30-cell rod takes
+#: a few thousand); beyond it the curvature is running away (a law whose stiffness vanishes)
+#: and the integrator would otherwise crawl on for minutes.
+_MAX_RHS_EVALS = 50_000
+
+
+class _WorkExceeded(Exception):
+    """One integration spent :data:`_MAX_RHS_EVALS` evaluations."""
 
 
 #: Variational initial values at the tip: xi_j = e_j, eta_j = 0 (tip moment fixed).
