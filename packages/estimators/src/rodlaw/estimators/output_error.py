@@ -57,7 +57,7 @@ from rodlaw.rod import (
     vector3,
 )
 
-__all__ = ["FAMILIES", "OddPolynomialLaw", "OutputErrorFit", "fit_output_error"]
+__all__ = ["FAMILIES", "OddPolynomialLaw", "OutputErrorFit", "check_shapes", "fit_output_error"]
 
 log = logging.getLogger("rodlaw.estimators")
 
@@ -206,7 +206,29 @@ class _Shape:
     length: float
 
 
-def _check_shapes(shapes: Any, loads: Any) -> list[_Shape]:
+def check_shapes(shapes: Any, loads: Any, length: float | None = None) -> list[_Shape]:
+    """Measured centerlines and their tip loads, checked (the input of the output-error fits).
+
+    Parameters
+    ----------
+    shapes : sequence of (s, points)
+        Arc length of shape (n,) from 0 (the clamp) and points of shape (n, 3), n >= 5.
+    loads : sequence of (force, moment)
+        One tip wrench per shape (3-vectors).
+    length : float, optional
+        The rod length: each s must end at most at it (default: each shape's last s).
+
+    Returns
+    -------
+    list
+        Per shape ``s`` (from 0), ``points`` (shifted so the clamp is the origin), ``force``,
+        ``moment`` and ``length`` (its last s).
+
+    Raises
+    ------
+    ValueError
+        Naming the shape or load and what is wrong.
+    """
     shapes, loads = list(shapes), list(loads)
     if not shapes:
         raise ValueError("shapes must hold at least one (s, points) pair, got none")
@@ -232,9 +254,16 @@ def _check_shapes(shapes: Any, loads: Any) -> list[_Shape]:
                              f"{p.shape[0]}")
         if not (np.all(np.isfinite(s)) and np.all(np.isfinite(p))):
             raise ValueError(f"shapes[{i}]: s and points must be finite (no NaN or infinity)")
-        if np.any(np.diff(s) <= 0) or abs(s[0]) > 1e-12 * s[-1]:
-            raise ValueError(f"shapes[{i}]: s must start at 0 (the clamp) and increase strictly")
-        out.append(_Shape(s - s[0], p - p[0], vector3(f_raw, f"loads[{i}] force"),
+        if length is None:
+            if np.any(np.diff(s) <= 0) or abs(s[0]) > 1e-12 * s[-1]:
+                raise ValueError(f"shapes[{i}]: s must start at 0 (the clamp) and increase "
+                                 "strictly")
+        elif np.any(np.diff(s) <= 0) or abs(s[0]) > 1e-12 * length or \
+                s[-1] > (1 + 1e-12) * length:
+            raise ValueError(f"shapes[{i}]: s must start at 0 (the clamp), increase strictly "
+                             f"and end at most at length = {length:g}")
+        s0 = s - s[0] if length is None else np.clip(s - s[0], 0.0, length)
+        out.append(_Shape(s0, p - p[0], vector3(f_raw, f"loads[{i}] force"),
                           vector3(m_raw, f"loads[{i}] moment"), float(s[-1] - s[0])))
     return out
 
@@ -370,7 +399,7 @@ def fit_output_error(family: str | Callable[[np.ndarray], Law], shapes: Sequence
     """
     t0 = time.perf_counter()
     name, make, n_params = _family(family, x0)
-    data = _check_shapes(shapes, loads)
+    data = check_shapes(shapes, loads)
     if not (isinstance(rtol, int | float) and 0 < rtol < 1):
         raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
     if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:

@@ -56,14 +56,14 @@ from rodlaw.rod import (
     SensitivitySolution,
     SeparableLaw,
     planar_sensitivity,
-    vector3,
 )
+
+from .output_error import check_shapes
 
 __all__ = ["FieldOutputErrorFit", "OutputErrorConvergenceError", "fit_output_error_field"]
 
 log = logging.getLogger("rodlaw.estimators")
 
-_MIN_STATIONS = 5
 _GRID = tuple(range(-6, 1))  # decades of lambda_ref of the automatic penalty grid
 _MAX_DAMPING = 1e12
 _UNIT = LinearLaw(1.0)
@@ -156,39 +156,15 @@ class _Load:
 
 
 def _check(shapes: Any, loads: Any, length: float) -> list[_Load]:
-    shapes, loads = list(shapes), list(loads)
-    if not shapes:
-        raise ValueError("shapes must hold at least one (s, points) pair, got none")
-    if len(shapes) != len(loads):
-        raise ValueError(f"shapes and loads must pair up: {len(shapes)} shapes but "
-                         f"{len(loads)} loads (one (force, moment) per shape)")
+    """:func:`rodlaw.estimators.output_error.check_shapes`, and planar loads in x-y."""
     out = []
-    for i, (shape, load) in enumerate(zip(shapes, loads, strict=True)):
-        try:
-            s_raw, p_raw = shape
-            f_raw, m_raw = load
-        except (TypeError, ValueError):
-            raise ValueError(f"shapes[{i}] must be (s, points) and loads[{i}] (force, moment)"
-                             ) from None
-        s, p = np.asarray(s_raw, dtype=float), np.asarray(p_raw, dtype=float)
-        if p.ndim != 2 or p.shape[1] != 3 or s.shape != (p.shape[0],):
-            raise ValueError(f"shapes[{i}]: s must have shape (n,) and points (n, 3), got "
-                             f"{s.shape} and {p.shape}")
-        if p.shape[0] < _MIN_STATIONS:
-            raise ValueError(f"shapes[{i}]: at least {_MIN_STATIONS} stations are needed, got "
-                             f"{p.shape[0]}")
-        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(p))):
-            raise ValueError(f"shapes[{i}]: s and points must be finite (no NaN or infinity)")
-        if np.any(np.diff(s) <= 0) or abs(s[0]) > 1e-12 * length or \
-                s[-1] > (1 + 1e-12) * length:
-            raise ValueError(f"shapes[{i}]: s must start at 0 (the clamp), increase strictly "
-                             f"and end at most at length = {length:g}")
-        f, m = vector3(f_raw, f"loads[{i}] force"), vector3(m_raw, f"loads[{i}] moment")
+    for i, sh in enumerate(check_shapes(shapes, loads, length)):
+        f, m = sh.force, sh.moment
         if f[2] != 0 or m[0] != 0 or m[1] != 0:
             raise ValueError(f"loads[{i}]: fit_output_error_field supports planar loads in the "
                              f"x-y plane (force (Fx, Fy, 0), moment (0, 0, Mz)), got force "
                              f"{f.tolist()} and moment {m.tolist()}")
-        out.append(_Load(np.clip(s - s[0], 0.0, length), p - p[0], f, m))
+        out.append(_Load(sh.s, sh.points, f, m))
     return out
 
 

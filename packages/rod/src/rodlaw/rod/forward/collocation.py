@@ -29,6 +29,7 @@ from __future__ import annotations
 import logging
 import math
 import warnings
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -60,8 +61,11 @@ class CollocationError(RuntimeError):
     """The collocation Newton iteration did not converge (or no resolution was fine enough)."""
 
 
-def _cheb(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Chebyshev-Lobatto points x_j = cos(j pi / n) and the differentiation matrix in x."""
+@lru_cache(maxsize=16)
+def chebyshev_lobatto(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Chebyshev-Lobatto points x_j = cos(j pi / n), shape (n + 1,), and the differentiation
+    matrix in x, shape (n + 1, n + 1); cached, read-only (the collocation and its exact
+    sensitivities share them)."""
     j = np.arange(n + 1)
     x = np.cos(np.pi * j / n)
     c = np.ones(n + 1)
@@ -70,6 +74,8 @@ def _cheb(n: int) -> tuple[np.ndarray, np.ndarray]:
     dx = x[:, None] - x[None, :]
     d = np.outer(c, 1.0 / c) / (dx + np.eye(n + 1))
     d -= np.diag(d.sum(axis=1))
+    x.setflags(write=False)
+    d.setflags(write=False)
     return x, d
 
 
@@ -88,7 +94,7 @@ class _System:
     def __init__(self, law: Law, length: float, n: int, force: np.ndarray, moment: float,
                  follower: bool) -> None:
         self.law, self.L, self.n = law, length, n
-        x, dx = _cheb(n)
+        x, dx = chebyshev_lobatto(n)
         self.x = x
         self.s = 0.5 * length * (1.0 - x)  # increasing from the clamp
         self.D = -(2.0 / length) * dx
@@ -416,7 +422,7 @@ class _FieldSystem(_System):
         self.edges = edges
         m = edges.size - 1
         self.m = m
-        x, dx = _cheb(n)
+        x, dx = chebyshev_lobatto(n)
         self.x, self.dx = x, dx
         self.h = np.diff(edges)
         self.scale = -2.0 / self.h  # d/ds = scale d/dx on each element

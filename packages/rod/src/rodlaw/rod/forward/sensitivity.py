@@ -53,7 +53,7 @@ from .._checks import vector3
 from ..fastlaw import probing
 from ..fields import PiecewiseField, PiecewiseLaw, SeparableLaw, is_field_law
 from ..laws import LinearLaw
-from .collocation import CollocationError, solve_collocation
+from .collocation import CollocationError, chebyshev_lobatto, solve_collocation
 from .rod import Rod
 
 __all__ = ["SensitivitySolution", "planar_sensitivity"]
@@ -121,21 +121,6 @@ class SensitivitySolution:
 
 
 @lru_cache(maxsize=16)
-def _cheb(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Chebyshev-Lobatto points x_j = cos(j pi / n) and the differentiation matrix in x."""
-    j = np.arange(n + 1)
-    x = np.cos(np.pi * j / n)
-    c = np.ones(n + 1)
-    c[0] = c[-1] = 2.0
-    c *= (-1.0) ** j
-    d = np.outer(c, 1.0 / c) / (x[:, None] - x[None, :] + np.eye(n + 1))
-    d -= np.diag(d.sum(axis=1))
-    x.setflags(write=False)
-    d.setflags(write=False)
-    return x, d
-
-
-@lru_cache(maxsize=16)
 def _coefficient_matrix(n: int) -> np.ndarray:
     """(n+1, n+1): nodal values at x_j = cos(j pi / n) -> Chebyshev coefficients."""
     a = dct(np.eye(n + 1), type=1, axis=0) / n
@@ -160,13 +145,11 @@ def _parametrized(law: Any, length: float) -> tuple[Any, np.ndarray]:
                         if isinstance(law, SeparableLaw) else ""))
 
 
-@lru_cache(maxsize=32)
-def _pattern(m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The CSC structure of the collocation Jacobian on m elements of n + 1 nodes: the order
-    of the entries (diagonal blocks, then moment continuity: the start row of element k >= 1
-    against the nodes of k - 1, then theta continuity: -1 at the start of k + 1 in the end row
-    of k <= m - 2) in it, its indices and indptr."""
-    size = m * (n + 1)
+def _entry_positions(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of each entry of the collocation Jacobian on m elements of n + 1 nodes,
+    in the order :meth:`_Discrete.jacobian` builds them: diagonal blocks, moment continuity
+    (the start row of element k >= 1 against the nodes of k - 1), theta continuity (-1 at the
+    start of k + 1 in the end row of k <= m - 2)."""
     blk = (np.arange(m) * (n + 1))[:, None, None]
     ii = np.arange(n + 1)
     rows_b = np.broadcast_to(blk + ii[None, :, None], (m, n + 1, n + 1))
@@ -175,8 +158,18 @@ def _pattern(m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rows_m = np.repeat(start, n + 1)
     cols_m = ((start - (n + 1))[:, None] + ii[None, :]).ravel()
     rows_t = np.arange(m - 1) * (n + 1) + n
-    rows = np.concatenate([rows_b.ravel(), rows_m, rows_t])
-    cols = np.concatenate([cols_b.ravel(), cols_m, rows_t + 1])
+    return (np.concatenate([rows_b.ravel(), rows_m, rows_t]),
+            np.concatenate([cols_b.ravel(), cols_m, rows_t + 1]))
+
+
+@lru_cache(maxsize=32)
+def _pattern(m: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CSC structure of the collocation Jacobian on m elements of n + 1 nodes: the order
+    of the entries (diagonal blocks, then moment continuity: the start row of element k >= 1
+    against the nodes of k - 1, then theta continuity: -1 at the start of k + 1 in the end row
+    of k <= m - 2) in it, its indices and indptr."""
+    size = m * (n + 1)
+    rows, cols = _entry_positions(m, n)
     pattern = csc_matrix((np.arange(1.0, rows.size + 1), (rows, cols)), shape=(size, size))
     out = (pattern.data.astype(np.int64) - 1, pattern.indices, pattern.indptr)
     for a in out:
@@ -190,16 +183,7 @@ def _band_index(m: int, n: int) -> np.ndarray:
     ``ku = n``) of the collocation Jacobian's entries, in the order :meth:`_Discrete.jacobian`
     builds them (diagonal blocks, moment continuity, theta continuity)."""
     size = m * (n + 1)
-    blk = (np.arange(m) * (n + 1))[:, None, None]
-    ii = np.arange(n + 1)
-    rows_b = np.broadcast_to(blk + ii[None, :, None], (m, n + 1, n + 1))
-    cols_b = np.broadcast_to(blk + ii[None, None, :], (m, n + 1, n + 1))
-    start = np.arange(1, m) * (n + 1)
-    rows_m = np.repeat(start, n + 1)
-    cols_m = ((start - (n + 1))[:, None] + ii[None, :]).ravel()
-    rows_t = np.arange(m - 1) * (n + 1) + n
-    rows = np.concatenate([rows_b.ravel(), rows_m, rows_t])
-    cols = np.concatenate([cols_b.ravel(), cols_m, rows_t + 1])
+    rows, cols = _entry_positions(m, n)
     kl, ku = n + 1, n
     out = (kl + ku + rows - cols) * size + cols
     out.setflags(write=False)
@@ -243,7 +227,7 @@ class _Discrete:
         self.fx, self.fy, self.mz = fx, fy, mz
         m = edges.size - 1
         self.m = m
-        x, dx = _cheb(n)
+        x, dx = chebyshev_lobatto(n)
         self.x, self.dx = x, dx
         self.h = np.diff(edges)
         self.scale = -2.0 / self.h
