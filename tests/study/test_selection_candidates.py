@@ -144,3 +144,20 @@ def test_the_per_cell_output_error_fit_says_why_it_did_not_run() -> None:
     assert off.output_error_field == "none"
     with pytest.raises(SceneError, match="output_error_field must be 'auto' or 'none'"):
         scene(CALIBRATION, field="always")
+
+
+def test_a_per_cell_fit_that_fails_is_listed_with_its_reason(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import rodlaw.study.pipeline as pipeline
+
+    def fail(*args: Any, **kwargs: Any) -> Any:
+        raise RuntimeError("Levenberg-Marquardt did not converge (forced by the test)")
+
+    monkeypatch.setattr(pipeline, "_fit_output_error_field", fail)
+    study = compute_study(scene(CALIBRATION))
+    entry = study.metrics["output_error_field"]
+    assert entry["run"] is False and entry["note"].startswith("the fit failed")
+    cand = next(c for c in study.metrics["selected"]["candidates"]
+                if c["estimator"] == OUTPUT_ERROR_FIELD)
+    assert "forced by the test" in cand["excluded"] and cand["score"] is None
+    assert study.metrics["selected"]["estimator"] != OUTPUT_ERROR_FIELD

@@ -1617,6 +1617,11 @@ def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
         exclusions[OUTPUT_ERROR_FIELD] = [
             f"its prediction of {row['failed']}" for row in val.output_error_field_rows or []
             if row.get("failed") and not str(row["failed"]).startswith("the validation")]
+    oef_note = fits.output_error_field_entry.get("note", "")
+    if fits.output_error_field is None and fits.shape_scores is not None \
+            and oef_note.startswith("the fit failed"):  # listed with its reason, not dropped
+        order.append(OUTPUT_ERROR_FIELD)
+        exclusions[OUTPUT_ERROR_FIELD] = [oef_note]
     if fits.shape_scores is not None:  # enough calibration loads: by predicted shape
         selected = select(reports, rule=SHAPE_RULE, exclusions=exclusions,
                           order=order, shape_scores=fits.shape_scores)
