@@ -127,7 +127,7 @@ def test_the_stiffness_profile_chart_draws_the_per_cut_law(profiled: Any, tmp_pa
 
 
 def test_the_tensor_law_is_drawn_as_a_heat_map(profiled: Any, tmp_path: Path) -> None:
-    job = heatmap_job(profiled.calibration, profiled.fits, tmp_path)
+    job = heatmap_job(profiled.calibration, profiled.fits.estimators, tmp_path)
     assert job is not None
     kind, kwargs = job
     assert kind == "heatmap"
@@ -157,7 +157,7 @@ def test_homogeneous_scene_gains_only_this_key(homogeneous: Any) -> None:
     np.testing.assert_allclose(ei, m["reference"]["EI_interior"], rtol=HOMOGENEOUS_RTOL)
     # no EI(s) chart and, without the tensor law, no heat map (nor in the report)
     assert profile_job(homogeneous, Path(".")) is None
-    assert heatmap_job(homogeneous.calibration, homogeneous.fits, Path(".")) is None
+    assert heatmap_job(homogeneous.calibration, homogeneous.fits.estimators, Path(".")) is None
     report = render_report(json_ready(m), rendered=False)
     assert "psi-heatmap" not in report and "stiffness-profile" not in report
 

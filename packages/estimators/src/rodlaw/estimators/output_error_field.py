@@ -22,9 +22,11 @@ others (``loo_steps`` Gauss-Newton steps from the full-data fit at that weight, 
 to convergence) and the held-out centerline predicted by the forward solver; the score is the
 mean of the held-out RMS (of ``|r - points| / L``) and the largest weight whose score is
 within one standard error of the best is chosen (the one-standard-error rule, toward the
-smoother field). With one or two loads, **generalized cross-validation**
-``GCV = N |r|^2 / (N - tr H)^2`` (``H`` the hat matrix of the linearized penalized problem,
-``N`` the residual coordinates at s > 0), its minimum.
+smoother field), the standard error being that of the paired per-load differences from the
+best (every weight is scored on the same held-out loads; with three loads the spread of a
+weight's own scores is as large as their mean and would accept any weight). With one or two
+loads, **generalized cross-validation** ``GCV = N |r|^2 / (N - tr H)^2`` (``H`` the hat matrix
+of the linearized penalized problem, ``N`` the residual coordinates at s > 0), its minimum.
 A number is used as given.
 
 The band
@@ -305,6 +307,27 @@ def _hat_trace(j: np.ndarray, lam: float, dtd: np.ndarray) -> tuple[float, np.nd
     return float(np.trace(ainv @ (j.T @ j))), ainv
 
 
+def _paired_one_se(scores: list[tuple[float, float, float]], folds: dict[float, np.ndarray],
+                   best: int) -> tuple[int, float, float]:
+    """The one-standard-error rule on paired differences: the largest weight whose held-out
+    RMS exceeds the best's by at most the standard error of that excess over the loads.
+
+    Every weight is scored on the same held-out loads, and which load is held out moves every
+    weight's error alike (a hard load is hard for all): the spread of each weight's own
+    scores (3 loads: a standard error near the mean itself) would accept any weight. The
+    spread of the per-load differences is the uncertainty of the comparison. Returns
+    (chosen index, its mean excess, the standard error of the excess).
+    """
+    ref = folds[scores[best][0]]
+    out = (best, 0.0, 0.0)
+    for i, (lam, _, _) in enumerate(scores):
+        d = folds[lam] - ref
+        se = float(np.std(d, ddof=1) / math.sqrt(d.size))
+        if float(np.mean(d)) <= se and lam > scores[out[0]][0]:
+            out = (i, float(np.mean(d)), se)
+    return out
+
+
 def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cells: int,
                            length: float, penalty: float | str = "auto",
                            penalties: Sequence[float] | None = None, rcond: float = 1e-3,
@@ -398,6 +421,7 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
     n_res = sum(3 * int(np.count_nonzero(d.s > 0)) for d in data)
     scores: list[tuple[float, float, float]] = []
     fits: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, int]] = {}
+    folds: dict[float, np.ndarray] = {}  # the held-out RMS per load, per weight
     if isinstance(penalty, str):
         if penalties is None:
             ref = float(np.trace(j_h.T @ j_h)) / max(float(np.trace(dtd)), 1e-300)
@@ -426,6 +450,7 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
                     held.append(float(np.sqrt(r[0] @ r[0] / max(n_h, 1))))
                 scores.append((lam, float(np.mean(held)),
                                float(np.std(held, ddof=1) / math.sqrt(nl))))
+                folds[lam] = np.array(held)
             else:
                 tr, _ = _hat_trace(fit[2], lam, dtd)
                 rr = float(fit[1] @ fit[1])
@@ -433,13 +458,12 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
         best = min(range(len(scores)), key=lambda i: scores[i][1])
         if nl >= 3:
             rule = "leave-one-load-out"
-            limit = scores[best][1] + scores[best][2]
-            chosen = max((i for i in range(len(scores)) if scores[i][1] <= limit),
-                         key=lambda i: scores[i][0])
+            chosen, excess, se = _paired_one_se(scores, folds, best)
             reason = (f"the largest weight whose mean held-out centerline RMS "
                       f"({scores[chosen][1]:.3g} L) is within one standard error of the best "
-                      f"({scores[best][1]:.3g} + {scores[best][2]:.3g} L at lambda = "
-                      f"{scores[best][0]:.3g}), over {len(scores)} candidates")
+                      f"({scores[best][1]:.3g} L at lambda = {scores[best][0]:.3g}), paired "
+                      f"over the same held-out loads: {excess:.3g} above it, standard error "
+                      f"{se:.3g} L; over {len(scores)} candidates")
         else:
             rule, chosen = "gcv", best
             reason = (f"the minimum of generalized cross-validation ({nl} load(s): fewer than 3 "

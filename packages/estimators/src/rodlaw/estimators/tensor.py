@@ -28,7 +28,6 @@ import numbers
 from typing import Any, ClassVar
 
 import numpy as np
-from numpy.polynomial import legendre
 from scipy.interpolate import BSpline
 
 from .base import rounding_floor, weighted_lstsq
@@ -49,21 +48,37 @@ def s_basis(s: np.ndarray, n_s: int, length: float) -> np.ndarray:
     return BSpline.design_matrix(np.clip(s, 0.0, length), t, k).toarray()
 
 
+def _odd_legendre_pair(kappa: np.ndarray, n_kappa: int, kmax: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """(values linear beyond ``kmax``, d/dkappa) of ``P_1, P_3, ...``, each (n, n_kappa).
+
+    Bonnet's recurrence ``(j + 1) P_{j+1} = (2j + 1) t P_j - j P_{j-1}`` and
+    ``P'_{j+1} = P'_{j-1} + (2j + 1) P_j``, on ``t`` clipped to [-1, 1]: one pass over the
+    degrees, the samples vectorized (the rod's integrator calls this on a few points at a time).
+    """
+    t = np.asarray(kappa, dtype=float).ravel() / kmax
+    c = np.clip(t, -1.0, 1.0)
+    val = np.empty((c.size, n_kappa))
+    der = np.empty((c.size, n_kappa))
+    p_prev, p = np.ones_like(c), c  # P_0, P_1
+    d_prev, d = np.zeros_like(c), np.ones_like(c)  # P'_0, P'_1
+    val[:, 0], der[:, 0] = p, d
+    for j in range(1, 2 * n_kappa - 1):  # P_{j+1} from P_j, P_{j-1}
+        p_prev, p, d_prev, d = p, ((2 * j + 1) * c * p - j * p_prev) / (j + 1), d, \
+            d_prev + (2 * j + 1) * p
+        if j % 2 == 0:  # j + 1 odd
+            val[:, j // 2], der[:, j // 2] = p, d
+    return val + (t - c)[:, None] * der, der / kmax
+
+
 def odd_legendre(kappa: np.ndarray, n_kappa: int, kmax: float, deriv: bool = False
                  ) -> np.ndarray:
     """``P_1, P_3, ...`` of ``kappa / kmax`` (linear beyond ``|kappa| > kmax``), (n, n_kappa).
 
     With ``deriv`` the derivatives d/dkappa (1/length units removed by ``kmax``).
     """
-    degrees = [2 * i + 1 for i in range(n_kappa)]
-    t = np.asarray(kappa, dtype=float) / kmax
-    c = np.clip(t, -1.0, 1.0)
-    eye = np.eye(degrees[-1] + 1)[degrees]  # (n_kappa, deg + 1) coefficient rows
-    val = np.stack([legendre.legval(c, row) for row in eye], axis=1)
-    der = np.stack([legendre.legval(c, legendre.legder(row)) for row in eye], axis=1)
-    if deriv:
-        return der / kmax
-    return val + (t - c)[:, None] * der
+    val, der = _odd_legendre_pair(kappa, n_kappa, kmax)
+    return der if deriv else val
 
 
 def _design(kappa: np.ndarray, s: np.ndarray, n_s: int, n_k: int, length: float, kmax: float
@@ -298,9 +313,8 @@ class TensorLawEstimator(CellFieldEstimator):
 
         def evaluator(c: np.ndarray) -> Any:
             def evaluate(kk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-                kk = np.asarray(kk, dtype=float).ravel()
-                return (odd_legendre(kk, nk, kmax) @ c,
-                        odd_legendre(kk, nk, kmax, deriv=True) @ c)
+                val, der = _odd_legendre_pair(kk, nk, kmax)
+                return val @ c, der @ c
             return evaluate
 
         laws = [FittedLaw(evaluator(c), (-kmax, kmax), name=f"TensorLawEstimator cell {j}",

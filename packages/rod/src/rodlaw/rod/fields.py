@@ -493,6 +493,7 @@ class PiecewiseLaw:
         self._groups = [(self.laws[ids[0]], np.array(ids)) for ids in groups.values()]
         self._ei = (np.array([law.EI for law in self.laws], dtype=float)
                     if all(type(law) is LinearLaw for law in self.laws) else None)
+        self._range: tuple[float, float] | None = None
 
     @classmethod
     def cells(cls, laws: Sequence[Law], length: float) -> PiecewiseLaw:
@@ -556,8 +557,10 @@ class PiecewiseLaw:
 
     def stiffness_range(self) -> tuple[float, float]:
         """(min, max) over s of the stiffness at zero curvature (force x length^2)."""
-        k = [_zero_stiffness(law) for law, _ in self._groups]
-        return float(min(k)), float(max(k))
+        if self._range is None:  # the laws are fixed at construction: evaluated once
+            k = [_zero_stiffness(law) for law, _ in self._groups]
+            self._range = (float(min(k)), float(max(k)))
+        return self._range
 
     def pieces(self) -> list[FieldPiece]:
         """One :class:`FieldPiece` per interval (its law, factor 1)."""

@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["PSI_HEATMAP_ESTIMATORS", "ChartWorker", "TabulatedField", "TabulatedFit",
-           "centerline_jobs", "draw", "heatmap_job", "law_job", "profile_job", "serve",
-           "tabulate", "tabulate_field"]
+           "centerline_job", "centerline_jobs", "draw", "heatmap_job", "law_job", "profile_job",
+           "serve", "tabulate", "tabulate_field"]
 
 log = logging.getLogger("rodlaw.study")
 
@@ -365,16 +365,17 @@ class ChartWorker:
 
 
 # ----------------------------------------------------------------------------- jobs
-def law_job(cal: Any, fits: Any, tmp: Path) -> tuple[str, dict[str, Any]]:
-    """The law chart as plain data (a :class:`~rodlaw.study.pipeline.Calibration` and its
-    :class:`~rodlaw.study.pipeline.Fits`)."""
+def law_job(cal: Any, estimators: dict[str, Any], tmp: Path) -> tuple[str, dict[str, Any]]:
+    """The law chart as plain data (a :class:`~rodlaw.study.pipeline.Calibration` and the
+    fitted estimators by name and axis, ``Fits.estimators``: known before the selection, so
+    the chart can be drawn while the study selects and validates)."""
     primary = cal.primary
     axis_name = "a2" if primary == "bend2" else "a1"
     samples = {f"calibration {i + 1}": (np.asarray(inv.axes[primary].kappa, dtype=float),
                                          np.asarray(inv.axes[primary].moment, dtype=float))
                for i, inv in enumerate(cal.inverses) if primary in inv.axes}
     # a law along s (X = (kappa, s)) has no single curve: the stiffness-profile chart shows it
-    ests = {name: by_axis[primary] for name, by_axis in fits.estimators.items()
+    ests = {name: by_axis[primary] for name, by_axis in estimators.items()
             if tuple(getattr(by_axis[primary], "columns", ())) != ("kappa", "s")}
     ks = np.concatenate([k for k, _ in samples.values()])
     doms = np.array([np.ravel(e.domain_)[:2] for e in ests.values()] or [[ks.min(), ks.max()]],
@@ -388,27 +389,37 @@ def law_job(cal: Any, fits: Any, tmp: Path) -> tuple[str, dict[str, Any]]:
                  f"{len(samples)} calibration shape(s)"})
 
 
-def centerline_jobs(study: Any, tmp: Path) -> list[tuple[str, dict[str, Any]]]:
-    """One centerline chart per validation load, as plain data."""
+def centerline_jobs(study: Any, tmp: Path, skip: Collection[int] = ()
+                    ) -> list[tuple[str, dict[str, Any]]]:
+    """One centerline chart per validation load (but the loads ``skip``), as plain data."""
     val = study.validation
-    jobs: list[tuple[str, dict[str, Any]]] = []
-    for i, (s, c) in enumerate(val.centerlines):
-        rods = {name: (np.asarray(sol.s), np.asarray(sol.positions))
-                for name, sols in val.predictions.items()
-                if (sol := sols[i]) is not None}
-        base = study.metrics["validation"][i]["best_uniform"]
-        usol = val.uniform[i]
-        if usol is not None:
-            rods[f"uniform EI={base['EI']:.5g} (best)"] = (np.asarray(usol.s),
-                                                            np.asarray(usol.positions))
-        if not rods:
-            continue  # every prediction failed: the tables say why
-        jobs.append(("centerline", {
-            "lattice_stations": (np.asarray(s), np.asarray(c)), "rod_solutions": rods,
-            "path": str((tmp / f"centerline-{i + 1}.png").resolve()),
-            "title": f"{study.scene.name}: validation load {i + 1}, lattice (dots) against "
-                     "the rod predictions"}))
-    return jobs
+    jobs = [centerline_job(study.scene.name, i, sc, {n: p[i] for n, p in val.predictions.items()},
+                           val.baselines[i]["best_uniform"]["EI"], val.uniform[i], tmp)
+            for i, sc in enumerate(val.centerlines) if i not in skip]
+    return [job for job in jobs if job is not None]
+
+
+def centerline_job(scene_name: str, i: int, sc: tuple[np.ndarray, np.ndarray],
+                   predictions: Mapping[str, Any], best_ei: float, uniform: Any, tmp: Path
+                   ) -> tuple[str, dict[str, Any]] | None:
+    """The centerline chart of validation load ``i`` (0-based) as plain data: the lattice's
+    centerline ``sc = (s, points)``, each estimator's prediction (None: failed), and the best
+    uniform law's (EI ``best_ei``, its prediction ``uniform`` or None). Known as soon as that
+    load is validated (:func:`~rodlaw.study.pipeline.validate`'s ``on_load``). None: every
+    prediction failed (the tables say why)."""
+    s, c = sc
+    rods = {name: (np.asarray(sol.s), np.asarray(sol.positions))
+            for name, sol in predictions.items() if sol is not None}
+    if uniform is not None:
+        rods[f"uniform EI={best_ei:.5g} (best)"] = (np.asarray(uniform.s),
+                                                     np.asarray(uniform.positions))
+    if not rods:
+        return None
+    return ("centerline", {
+        "lattice_stations": (np.asarray(s), np.asarray(c)), "rod_solutions": rods,
+        "path": str((tmp / f"centerline-{i + 1}.png").resolve()),
+        "title": f"{scene_name}: validation load {i + 1}, lattice (dots) against "
+                 "the rod predictions"})
 
 
 def profile_job(study: Any, tmp: Path) -> tuple[str, dict[str, Any]] | None:
@@ -459,19 +470,20 @@ def _per_cut(cuts: dict[str, Any] | None) -> dict[str, np.ndarray] | None:
     return out
 
 
-def heatmap_job(cal: Any, fits: Any, tmp: Path) -> tuple[str, dict[str, Any]] | None:
+def heatmap_job(cal: Any, estimators: dict[str, Any], tmp: Path
+                ) -> tuple[str, dict[str, Any]] | None:
     """The heat map of psi(kappa, s), ``psi-heatmap.png``, as plain data (a
-    :class:`~rodlaw.study.pipeline.Calibration` and its :class:`~rodlaw.study.pipeline.Fits`:
-    like the law chart, it can be drawn while the study validates): the first fitted
+    :class:`~rodlaw.study.pipeline.Calibration` and the fitted estimators, as
+    :func:`law_job`: like the law chart, it can be drawn while the study selects): the first fitted
     estimator of :data:`PSI_HEATMAP_ESTIMATORS` (the tensor law), tabulated over the rod and
     its fitted curvature range (10% beyond it on each side), relative to the homogeneous
     linear law of the lattice's interior section law (``EI_interior_homogeneous`` where the
     lattice varies along s, else ``EI_interior``), with the calibration samples it was fitted
     on (weight > 0). None: the scene fits none of them."""
-    name = next((n for n in PSI_HEATMAP_ESTIMATORS if n in fits.estimators), None)
+    name = next((n for n in PSI_HEATMAP_ESTIMATORS if n in estimators), None)
     if name is None:
         return None
-    est = fits.estimators[name][cal.primary]
+    est = estimators[name][cal.primary]
     ref = cal.reference
     ei = float(ref.get("EI_interior_homogeneous", ref["EI_interior"]))
     lo, hi = (float(v) for v in np.ravel(np.asarray(est.domain_, dtype=float))[:2])

@@ -68,10 +68,10 @@ from rodlaw.viz import centerline_error
 
 from .scene import LoadSpec, Scene, SceneError, load_scene
 
-__all__ = ["EXCLUDED_ATOL", "EXCLUDED_METHOD", "EXCLUDED_RTOL", "LOO_MIN_CURVATURE_FRACTION",
-           "MAX_CENTERLINE_STRETCH", "OUTPUT_ERROR", "OUTPUT_ERROR_FIELD", "ROD_ATOL",
-           "ROD_RTOL", "Calibration", "CalibrationShapeError", "Fits", "GroundTruth",
-           "Measured", "Study",
+__all__ = ["EXCLUDED_ATOL", "EXCLUDED_MAX_STEPS", "EXCLUDED_METHOD", "EXCLUDED_RTOL",
+           "LOO_MIN_CURVATURE_FRACTION", "MAX_CENTERLINE_STRETCH", "OUTPUT_ERROR",
+           "OUTPUT_ERROR_FIELD", "ROD_ATOL", "ROD_RTOL", "Calibration", "CalibrationShapeError",
+           "Fits", "GroundTruth", "Measured", "Study",
            "StudyConvergenceError", "StudyResult", "Timer", "Validation", "calibrate",
            "compute_study", "fit", "ground_truth", "run_study", "select_estimator",
            "to_metrics", "validate"]
@@ -99,9 +99,12 @@ ROD_RTOL, ROD_ATOL = 1e-8, 1e-10
 #: at looser tolerances. Such a law's forward solve tends to fail slowly (the integrator working
 #: near a vanishing stiffness, ~15 s a load at the tolerances above; the collocation's load
 #: continuation of a non-monotone law ~2 s a load); bounded, a non-monotone law fails at once
-#: (the shooting needs an invertible law) and the integrator gives up sooner. Its row says that
-#: it failed, and that the effort was bounded and why (``effort``).
+#: (the shooting needs an invertible law) and the integrator gives up sooner: at most
+#: ``EXCLUDED_MAX_STEPS`` steps per output interval (a law whose curvature runs away spent
+#: 0.25 s a load on the default 20000; a shape that needs more than 2000 winds about 60 turns).
+#: Its row says that it failed, and that the effort was bounded and why (``effort``).
 EXCLUDED_METHOD, EXCLUDED_RTOL, EXCLUDED_ATOL = "shooting", 1e-6, 1e-8
+EXCLUDED_MAX_STEPS = 2000
 #: The name of the output-error law among the selection's candidates (``selected.estimator``
 #: may be it; its validation is ``metrics["output_error"]["validation"]``).
 OUTPUT_ERROR = "output-error"
@@ -515,7 +518,7 @@ def _predict(rod: Any, load: LoadSpec, s: np.ndarray, bounded: bool = False) -> 
     if bounded:  # a law excluded anyway: a bounded effort (EXCLUDED_*)
         return solve_forward(rod, force=load.force, moment=load.moment, follower=load.follower,
                              method=EXCLUDED_METHOD, rtol=EXCLUDED_RTOL, atol=EXCLUDED_ATOL,
-                             stations=s)
+                             stations=s, max_steps=EXCLUDED_MAX_STEPS)
     return solve_forward(rod, force=load.force, moment=load.moment, follower=load.follower,
                          rtol=ROD_RTOL, atol=ROD_ATOL, stations=s)
 
@@ -1049,11 +1052,15 @@ def _fit_axes(scene: Scene, samples: dict[str, list[Any]]) -> list[str]:
 
 
 def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
-        progress: Progress | None = None) -> Fits:
+        progress: Progress | None = None,
+        on_fitted: Callable[[dict[str, dict[str, Any]]], None] | None = None) -> Fits:
     """Step 4: fit every estimator of the scene on the calibration samples.
 
     A fit that fails is recorded (``Fits.failures``) and left out; the output-error law is
     fitted to the measured shapes, starting from the samples already inverted.
+    ``on_fitted`` is called with the fitted estimators (``Fits.estimators``) as soon as they
+    are fitted, before the output-error fits and the selection (the study draws the law
+    chart meanwhile).
 
     Raises
     ------
@@ -1091,6 +1098,8 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
             + "; ".join(f"{n}: {why}" for n, why in failures.items())
             + "; use other estimators ([estimators] use), more stations or other calibration "
               "loads")
+    if on_fitted is not None:
+        on_fitted(fitted)
     checks = {name: _law_checks(laws[name], {a: r.info() for a, r in reports[name].items()},
                                 cal.samples, list(cal.fit_axes)) for name in fitted}
     with timer("output_error"):
@@ -1340,8 +1349,14 @@ def _held_out_rod(name: str, k: int, cal: Calibration, scene: Scene, options: di
 
 
 def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
-             progress: Progress | None = None) -> Validation:
+             progress: Progress | None = None,
+             on_load: Callable[..., None] | None = None) -> Validation:
     """Step 5: solve the lattice under each validation load and compare the predictions.
+
+    ``on_load`` is called after each validation load ``i`` (0-based) with ``(i, (s, points),
+    predictions, best_ei, uniform)``: the lattice's centerline, each estimator's prediction
+    (name to solution, None: failed), the best uniform law's EI and its prediction (None:
+    failed); the study draws that load's centerline chart meanwhile.
 
     Raises
     ------
@@ -1363,6 +1378,9 @@ def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
         gj_ratio = (gj / cal.reference["EI_interior"]) if gj is not None else 1.0
         for i, (ld, veq) in enumerate(zip(scene.validation, val_eqs, strict=True)):
             _validate_load(i, ld, veq, centerlines[i], fits, rods, gj_ratio, acc)
+            if on_load is not None:
+                on_load(i, centerlines[i], {n: p[-1] for n, p in acc.predictions.items()},
+                        acc.baselines[-1]["best_uniform"]["EI"], acc.uniform[-1])
         for name in names:
             for row, base in zip(acc.rows[name], acc.baselines, strict=True):
                 best = base["best_uniform"]["centerline_rms_error"]
@@ -1466,7 +1484,8 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
             if sol is None:
                 err = (f"{err} (predicted with the bounded effort of a law excluded from the "
                        f"selection anyway: {EXCLUDED_METHOD} only, rtol {EXCLUDED_RTOL:g}, "
-                       f"atol {EXCLUDED_ATOL:g}, no collocation; it is excluded because "
+                       f"atol {EXCLUDED_ATOL:g}, at most {EXCLUDED_MAX_STEPS} steps per "
+                       "station, no collocation; it is excluded because "
                        f"{_short_error('; '.join(excluded))})")
         if sol is None:
             row.update({"converged": False, "failed": err, "error": err,
@@ -1490,7 +1509,7 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
 def _bounded_effort(excluded: list[str]) -> dict[str, Any]:
     """A validation row's ``effort`` for a law the law check excludes anyway."""
     return {"bounded": True, "method": EXCLUDED_METHOD, "rtol": EXCLUDED_RTOL,
-            "atol": EXCLUDED_ATOL,
+            "atol": EXCLUDED_ATOL, "max_steps": EXCLUDED_MAX_STEPS,
             "why": "the law is excluded from the selection by the law check whatever its "
                    "prediction (" + _short_error("; ".join(excluded)) + ")"}
 
@@ -1984,9 +2003,10 @@ def run_study(scene: Scene | str | os.PathLike[str], out: str | os.PathLike[str]
         with warnings.catch_warnings(record=True) as caught, _one_blas_thread():
             warnings.simplefilter("always")
             cal = calibrate(scene, timer=timer, progress=say)
-            fits = fit(cal, scene, timer=timer, progress=say)
-            output.law_chart(cal, fits)  # drawn by the helper while the study validates
-            val = validate(fits, scene, timer=timer, progress=say)
+            fits = fit(cal, scene, timer=timer, progress=say,  # the law chart drawn by the
+                       on_fitted=lambda ests: output.law_chart(cal, ests))  # helper meanwhile
+            val = validate(fits, scene, timer=timer, progress=say,  # and each centerline
+                           on_load=lambda *a: output.centerline_chart(scene.name, *a))
             truth = ground_truth(cal, fits, timer=timer, progress=say)
             metrics = to_metrics(cal, fits, val, truth)
         metrics["warnings"] = _sort_warnings(caught)

@@ -20,15 +20,18 @@ from __future__ import annotations
 import logging
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from rodlaw.core import json_ready, json_text
 
 from .chart_helper import (
     ChartWorker,
     TabulatedFit,
+    centerline_job,
     centerline_jobs,
     draw,
     heatmap_job,
@@ -47,11 +50,12 @@ __all__ = ["STIFFNESS_TARGET", "VALIDATION_TARGET", "ChartWorker", "Staging", "S
 log = logging.getLogger("rodlaw.study")
 
 
-def _law_jobs(cal: Any, fits: Any, tmp: Path) -> list[tuple[str, dict[str, Any]]]:
+def _law_jobs(cal: Any, estimators: dict[str, Any], tmp: Path
+              ) -> list[tuple[str, dict[str, Any]]]:
     """The law chart, and the heat map of psi(kappa, s) where the scene fits the tensor law:
-    both need only the calibration and the fits."""
-    heatmap = heatmap_job(cal, fits, tmp)
-    return [law_job(cal, fits, tmp), *([heatmap] if heatmap is not None else [])]
+    both need only the calibration and the fitted estimators (``Fits.estimators``)."""
+    heatmap = heatmap_job(cal, estimators, tmp)
+    return [law_job(cal, estimators, tmp), *([heatmap] if heatmap is not None else [])]
 
 
 def _safe(name: str) -> str:
@@ -74,6 +78,7 @@ class StudyOutput:
         self.charts = ChartWorker()
         self.staging: Staging | None = None
         self.law_chart_submitted = False
+        self.centerlines_submitted: set[int] = set()  # validation loads charted already
 
     @property
     def final(self) -> Path:
@@ -95,12 +100,25 @@ class StudyOutput:
         """Start the temporary folder beside ``final`` (checked by the caller)."""
         self.staging = Staging(final)
 
-    def law_chart(self, cal: Any, fits: Any) -> None:
+    def law_chart(self, cal: Any, estimators: dict[str, Any]) -> None:
         """Submit the law chart (and the heat map of psi(kappa, s)) to the helper, if one runs
-        (else they are drawn on writing)."""
+        (else they are drawn on writing): ``estimators`` as ``Fits.estimators``, given as
+        soon as they are fitted (:func:`~rodlaw.study.pipeline.fit`'s ``on_fitted``)."""
         if self.charts.info["process"] and self.staging is not None:
-            self.charts.submit(_law_jobs(cal, fits, self.staging.tmp))
+            self.charts.submit(_law_jobs(cal, estimators, self.staging.tmp))
             self.law_chart_submitted = True
+
+    def centerline_chart(self, scene_name: str, i: int, sc: tuple[np.ndarray, np.ndarray],
+                         predictions: dict[str, Any], best_ei: float, uniform: Any) -> None:
+        """Submit the centerline chart of validation load ``i`` to the helper, if one runs
+        (else drawn on writing), as soon as that load is validated (the arguments of
+        :func:`~rodlaw.study.chart_helper.centerline_job`; the pipeline's ``on_load``)."""
+        if self.charts.info["process"] and self.staging is not None:
+            job = centerline_job(scene_name, i, sc, predictions, best_ei, uniform,
+                                 self.staging.tmp)
+            if job is not None:
+                self.charts.submit([job])
+            self.centerlines_submitted.add(i)
 
     def write(self, study: Any, *, timer: Any, progress: Callable[[str], None],
               t_start: float) -> tuple[list[str], dict[str, Any]]:
@@ -108,12 +126,14 @@ class StudyOutput:
         assert self.staging is not None, "stage() the output folder first"
         return write_outputs(study, self.staging, render=self.render, timer=timer,
                              progress=progress, t_start=t_start, charts=self.charts,
-                             law_chart_submitted=self.law_chart_submitted)
+                             law_chart_submitted=self.law_chart_submitted,
+                             centerlines_submitted=frozenset(self.centerlines_submitted))
 
 
 def write_outputs(study: Any, staging: Staging, *, render: bool, timer: Any,
                   progress: Callable[[str], None], t_start: float,
-                  charts: ChartWorker | None = None, law_chart_submitted: bool = False
+                  charts: ChartWorker | None = None, law_chart_submitted: bool = False,
+                  centerlines_submitted: Collection[int] = ()
                   ) -> tuple[list[str], dict[str, Any]]:
     """Write the output files of a study into ``staging`` and move it into place.
 
@@ -135,6 +155,8 @@ def write_outputs(study: Any, staging: Staging, *, render: bool, timer: Any,
         The chart helper started with the study (default: draw in this process).
     law_chart_submitted : bool
         The law chart was submitted already (while the study validated).
+    centerlines_submitted : collection of int
+        The validation loads whose centerline chart was submitted already.
 
     Returns
     -------
@@ -148,7 +170,8 @@ def write_outputs(study: Any, staging: Staging, *, render: bool, timer: Any,
         progress(f"[6/6] writing {staging.final}: VTK, charts"
                  + (", renders" if render else " (no renders)") + ", metrics, report")
         metrics = _write_all(study, staging.tmp, render=render, timer=timer, t_start=t_start,
-                             charts=charts, law_chart_submitted=law_chart_submitted)
+                             charts=charts, law_chart_submitted=law_chart_submitted,
+                             centerlines_submitted=centerlines_submitted)
         files = staging.commit()
     except BaseException:
         staging.discard()
@@ -157,7 +180,8 @@ def write_outputs(study: Any, staging: Staging, *, render: bool, timer: Any,
 
 
 def _write_all(study: Any, tmp: Path, *, render: bool, timer: Any, t_start: float,
-               charts: ChartWorker, law_chart_submitted: bool) -> dict[str, Any]:
+               charts: ChartWorker, law_chart_submitted: bool,
+               centerlines_submitted: Collection[int]) -> dict[str, Any]:
     from rodlaw.viz import write_shape_csv, write_vtk
 
     metrics = study.metrics
@@ -175,8 +199,9 @@ def _write_all(study: Any, tmp: Path, *, render: bool, timer: Any, t_start: floa
                     write_vtk(sol, tmp / f"rod-{_safe(name)}-{i + 1}.vtu")
     with timer("charts"):
         if not law_chart_submitted:
-            charts.submit(_law_jobs(cal, study.fits, tmp))
-        charts.submit(centerline_jobs(study, tmp))  # drawn by the helper while this renders
+            charts.submit(_law_jobs(cal, study.fits.estimators, tmp))
+        charts.submit(centerline_jobs(study, tmp, skip=centerlines_submitted))  # drawn by
+        # the helper while this renders
         profile = profile_job(study, tmp)  # EI(s): a lattice that varies along s only
         if profile is not None:
             charts.submit([profile])

@@ -689,7 +689,8 @@ def centerline_chart(lattice_stations: Any, rod_solutions: Any, *, band: Any = N
     spread = _band_spread(band, s, rods[0], length) if band is not None else None
 
     fig = _figure(figsize, dpi)
-    ax, axe = fig.subplots(2, 1, gridspec_kw={"height_ratios": (1.6, 1.0)})
+    ax, axe = fig.subplots(2, 1, gridspec_kw={"height_ratios": (1.6, 1.0),
+                                              **_panel_margins(fig, title, gap=0.8)})
     _draw_shapes(ax, pts, rods, bcurves, axes, band_label)
     if projected:
         ax.set_xlabel(f"{ax.get_xlabel()}   [3-D shapes projected on the "
@@ -705,6 +706,22 @@ def centerline_chart(lattice_stations: Any, rod_solutions: Any, *, band: Any = N
     for a in (ax, axe):
         _style(a)
     return _finish(fig, path, dpi)
+
+
+def _panel_margins(fig: Figure, title: str | None, gap: float) -> dict[str, float]:
+    """Fixed margins (inches) for the two stacked panels of :func:`centerline_chart`, instead
+    of the constrained layout (which lays the text out twice and makes the chart 1.5x slower
+    to draw): room for the tick labels and axis labels, the title's lines above, and ``gap``
+    between the panels for the upper x label and the lower panel's offset text. Turns the
+    figure's layout engine off; returns the grid's keywords (fractions of the figure)."""
+    w, h = fig.get_size_inches()
+    lines = title.count("\n") + 1 if title else 0
+    left, right, bottom = 0.85, 0.2, 0.55
+    top = 0.12 + 0.25 * lines
+    fig.set_layout_engine("none")
+    avg = max(h - top - bottom - gap, 0.2 * h) / 2.0  # the mean panel height
+    return {"left": left / w, "right": 1.0 - right / w, "bottom": bottom / h,
+            "top": 1.0 - top / h, "hspace": gap / avg}
 
 
 def _band_spread(band: Any, s: np.ndarray, rod: tuple[str, np.ndarray, np.ndarray],

@@ -54,9 +54,12 @@ from ..fastlaw import PieceInverse, field_inverse, probing
 from ..fields import is_field_law
 from ..laws import Law, LinearLaw
 
-__all__ = ["PlanarSolution", "RodWarning", "ShootingError", "solve_planar"]
+__all__ = ["MAX_STEPS", "PlanarSolution", "RodWarning", "ShootingError", "solve_planar"]
 
 log = logging.getLogger(__name__)
+
+#: The default step budget of the planar integrations (LSODA's ``mxstep``).
+MAX_STEPS = 20000
 
 
 class ShootingError(RuntimeError):
@@ -137,15 +140,17 @@ def _place(y: np.ndarray, shift: tuple[float, float, float]) -> np.ndarray:
 
 
 def _odeint(rhs: Callable, y0: list[float], grid: np.ndarray, rtol: float, atol: float,
-            explain: Callable[[], str | None] | None = None) -> np.ndarray:
-    """LSODA on ``grid``; a failure raises :class:`ShootingError` saying what to change.
+            explain: Callable[[], str | None] | None = None, max_steps: int = MAX_STEPS
+            ) -> np.ndarray:
+    """LSODA on ``grid`` (at most ``max_steps`` steps per output interval); a failure raises
+    :class:`ShootingError` saying what to change.
 
     ``explain`` returns a diagnosis of the failure (or None for the generic advice).
     """
     with warnings.catch_warnings():  # the failure is reported below, as an error
         warnings.simplefilter("ignore", ODEintWarning)
         y, info = odeint(rhs, y0, grid, rtol=rtol, atol=atol, tfirst=True, full_output=True,
-                         mxstep=20000)
+                         mxstep=max_steps)
     if info["message"] != "Integration successful.":
         why = explain() if explain is not None else None
         raise ShootingError(
@@ -391,7 +396,7 @@ def _pieces_extrapolated(bound: Callable[[PieceInverse], Callable], pieces: list
 def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[PieceInverse],
                   y0: list[float], grid: np.ndarray, rtol: float, atol: float,
                   explain: Callable[[], str | None] | None = None, critical: bool = False,
-                  extrapolate: bool = False) -> np.ndarray:
+                  extrapolate: bool = False, max_steps: int = MAX_STEPS) -> np.ndarray:
     """:func:`_odeint` on ``grid`` (increasing, from ``pieces[0].lo``), piece by piece.
 
     Each piece of the law is integrated by its own call (the integrator restarts at every
@@ -406,7 +411,7 @@ def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[Pie
     steps ending at every output point and break): LSODA's restart at each break, from order 1
     and a tiny step, costs more than the whole piece. A piece it gives up on (a step size
     underflow or more than 2000 steps: a stiff or runaway piece) is handed to LSODA, whose
-    failure is reported as before.
+    failure is reported as before. LSODA takes at most ``max_steps`` steps per output interval.
     """
     def bound(p: PieceInverse) -> Callable:
         rhs = make_rhs(p)
@@ -421,7 +426,7 @@ def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[Pie
         return tracked
 
     if len(pieces) == 1 and not critical:
-        return _odeint(bound(pieces[0]), y0, grid, rtol, atol, explain)
+        return _odeint(bound(pieces[0]), y0, grid, rtol, atol, explain, max_steps)
 
     def lsoda(p: PieceInverse, y: list[float], times: list[float]) -> np.ndarray:
         # tcrit: LSODA never steps past the piece's end (it would otherwise overshoot and
@@ -429,7 +434,7 @@ def odeint_pieces(make_rhs: Callable[[PieceInverse], Callable], pieces: list[Pie
         with warnings.catch_warnings():  # failures are reported below, as errors
             warnings.simplefilter("ignore", ODEintWarning)
             ys, info = odeint(bound(p), y, times, rtol=rtol, atol=atol, tfirst=True,
-                              full_output=True, mxstep=20000, tcrit=[p.hi])
+                              full_output=True, mxstep=max_steps, tcrit=[p.hi])
         if info["message"] != "Integration successful.":
             why = explain() if explain is not None else None
             raise ShootingError(
@@ -514,7 +519,8 @@ def _tip_components(tip_angle: float, fx: float, fy: float) -> tuple[float, floa
 
 def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
                  follower: bool = False, rtol: float = 1e-10, atol: float = 1e-12,
-                 stations: int | np.ndarray = 101, scan: int = 24) -> PlanarSolution:
+                 stations: int | np.ndarray = 101, scan: int = 24,
+                 max_steps: int = MAX_STEPS) -> PlanarSolution:
     """Planar equilibrium under a tip force (Fx, Fy) and a tip moment Mz.
 
     Parameters
@@ -539,6 +545,11 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         Number of equally spaced output stations, or the arc lengths themselves.
     scan : int
         Tip angles sampled in (-pi, pi] to bracket the shooting roots (dead loads).
+    max_steps : int, default :data:`MAX_STEPS`
+        Step budget of the integrator (LSODA's steps per output interval). A shape that
+        winds many turns needs many; a law whose curvature runs away on the loads' moment
+        range exhausts any budget (a :class:`ShootingError` that says so), so a smaller one
+        fails sooner.
 
     Raises
     ------
@@ -586,7 +597,8 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         # In the frame where the tip angle is zero the global force is rotated by -t.
         gx, gy = (fx, fy) if follower else _tip_components(t, fx, fy)
         y = odeint_pieces(shoot_rhs(gx, gy), pieces, [mz, 0.0, 0.0, 1.0], grid,
-                          tol, tol * 1e-2, explain, field, extrapolate=field)
+                          tol, tol * 1e-2, explain, field, extrapolate=field,
+                          max_steps=max_steps)
         y[:, 1] += t  # the tip-angle-zero frame back to the global one
         return y
 
@@ -614,7 +626,8 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
 
         def clamp_angle(t: float) -> float:
             gx, gy = _tip_components(t, fx, fy)
-            y = odeint_pieces(scan_rhs(gx, gy), pieces, [mz, 0.0], ends, 1e-6, 1e-8, explain)
+            y = odeint_pieces(scan_rhs(gx, gy), pieces, [mz, 0.0], ends, 1e-6, 1e-8, explain,
+                              max_steps=max_steps)
             return float(y[-1, 1]) + t
 
         def clamp_angles(ts: np.ndarray) -> np.ndarray:
@@ -622,8 +635,8 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
             interval of a field law) of the system of all tip angles. Only their signs are
             used (to bracket the roots, which are then refined one by one at ``rtol``). A
             homogeneous law's system gets at most ``_SCAN_STEPS`` steps (a runaway angle
-            would make every angle pay for its 20000): beyond, the angles are integrated one
-            by one, as the system's failure is reported then."""
+            would make every angle pay for its ``max_steps``): beyond, the angles are
+            integrated one by one, as the system's failure is reported then."""
             c0, s0 = np.cos(ts), np.sin(ts)
             gx, gy = c0 * fx + s0 * fy, -s0 * fx + c0 * fy
             k = ts.size
@@ -650,7 +663,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
                     return ys[-1, k:] + ts
                 return np.array([clamp_angle(t) for t in ts])
             y = odeint_pieces(make, pieces, y0, ends, 1e-6, 1e-8, explain, True,
-                              extrapolate=True)
+                              extrapolate=True, max_steps=max_steps)
             return y[-1, k:] + ts
 
         # scan the tip angles; where it finds no stable root (two close roots between samples
@@ -726,7 +739,7 @@ def solve_planar(law: Law, length: float, force: np.ndarray, moment_z: float, *,
         order = np.argsort(sp)
         grid = np.concatenate([[0.0], sp[order]])
         y = odeint_pieces(make_rhs, pieces, [mz, 0.0, 0.0, 0.0], grid, rt, at, explain,
-                          field, extrapolate=field)[1:]
+                          field, extrapolate=field, max_steps=max_steps)[1:]
         out = np.empty((4, sp.size))
         out[:, order] = y.T
         return out

@@ -16,6 +16,7 @@ from ..laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
 from .collocation import CollocationError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
 from .planar import (
+    MAX_STEPS,
     PlanarSolution,
     ShootingError,
     check_invertible,
@@ -201,7 +202,7 @@ def _planar_elastica(law: Law, length: float, f2: np.ndarray, s: np.ndarray
 def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
                   follower: bool = False, *, method: str = "auto", rtol: float = 1e-10,
                   atol: float = 1e-12, stations: int | np.ndarray = 101,
-                  max_nodes: int = 512) -> RodSolution:
+                  max_nodes: int = 512, max_steps: int = MAX_STEPS) -> RodSolution:
     """Shape of the clamped rod under a tip wrench, with the smallest model the loads need.
 
     Loads in the x-y plane (Fz = Mx = My = 0) use the planar model about a2,
@@ -238,6 +239,11 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
         Node budget of the collocation formulation: the largest number of
         Chebyshev intervals (>= 8; cost grows as its cube). A shape that winds
         many turns needs many intervals.
+    max_steps : int, default 20000
+        Step budget of the planar shooting's integrator (LSODA's steps per output interval,
+        >= 100; :data:`rodlaw.rod.forward.planar.MAX_STEPS`). A shape that winds many turns
+        needs many; a law whose curvature runs away on the loads' moment range exhausts any
+        budget, so a smaller one fails sooner (the 3-D shooting has its own budget).
 
     Returns
     -------
@@ -266,6 +272,9 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
     if not (isinstance(max_nodes, int | np.integer) and not isinstance(max_nodes, bool)
             and max_nodes >= 8):
         raise ValueError(f"max_nodes must be an int >= 8, got {max_nodes!r}")
+    if not (isinstance(max_steps, int | np.integer) and not isinstance(max_steps, bool)
+            and max_steps >= 100):
+        raise ValueError(f"max_steps must be an int >= 100, got {max_steps!r}")
     L = float(rod.length)
     zero = _zero_stiffness(rod)
     check_scales(L, zero, f, m)
@@ -280,12 +289,14 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
                                       _scaled_law(rod.bending[1], lref, eref)),
                    torsion=_scaled_law(rod.torsion, lref, eref))
         return _unscaled(_forward(unit, f * (lref * lref / eref), m * (lref / eref), follower,
-                                  method, rtol, atol, s / lref, max_nodes), lref, eref)
-    return _forward(rod, f, m, follower, method, rtol, atol, s, max_nodes)
+                                  method, rtol, atol, s / lref, max_nodes, int(max_steps)),
+                         lref, eref)
+    return _forward(rod, f, m, follower, method, rtol, atol, s, max_nodes, int(max_steps))
 
 
 def _forward(rod: Rod, f: np.ndarray, m: np.ndarray, follower: bool, method: str, rtol: float,
-             atol: float, s: np.ndarray, max_nodes: int) -> RodSolution:
+             atol: float, s: np.ndarray, max_nodes: int, max_steps: int = MAX_STEPS
+             ) -> RodSolution:
     """:func:`solve_forward` on checked inputs, in the rod's units."""
     L = float(rod.length)
     auto = method == "auto"
@@ -325,14 +336,15 @@ def _forward(rod: Rod, f: np.ndarray, m: np.ndarray, follower: bool, method: str
                                 nodes=min(32, max_nodes), max_nodes=max_nodes, stations=s)
     elif sol is None and not auto:
         sol = solve_planar(law, L, np.array([f2[0], f2[1], 0.0]), mp, follower=follower,
-                           rtol=rtol, atol=atol, stations=s)
+                           rtol=rtol, atol=atol, stations=s, max_steps=max_steps)
     elif sol is None:
-        sol = _auto_planar(law, L, f2, mp, follower, rtol, atol, s, max_nodes)
+        sol = _auto_planar(law, L, f2, mp, follower, rtol, atol, s, max_nodes, max_steps)
     return _finite(_embed(sol, model))
 
 
 def _auto_planar(law: Law, L: float, f2: np.ndarray, mp: float, follower: bool, rtol: float,
-                 atol: float, s: np.ndarray, max_nodes: int) -> PlanarSolution:
+                 atol: float, s: np.ndarray, max_nodes: int, max_steps: int = MAX_STEPS
+                 ) -> PlanarSolution:
     """Shooting, and the collocation formulation where the shooting fails or finds no stable
     root (a rod that winds more than half a turn, a law whose inverse runs away, a large
     dead force whose stable root the scan of tip angles misses); the warnings of the
@@ -348,7 +360,7 @@ def _auto_planar(law: Law, L: float, f2: np.ndarray, mp: float, follower: bool, 
         warnings.simplefilter("always")
         try:
             sol = solve_planar(law, L, np.array([f2[0], f2[1], 0.0]), mp, follower=follower,
-                               rtol=rtol, atol=atol, stations=s)
+                               rtol=rtol, atol=atol, stations=s, max_steps=max_steps)
         except ShootingError as exc:
             failure: ShootingError | None = exc
         else:
