@@ -88,3 +88,46 @@ def test_bad_input_raises():
         fit_output_error_field(shapes, LOADS, n_cells=0, length=L)
     with pytest.raises(ValueError, match="penalty"):
         fit_output_error_field(shapes, LOADS, n_cells=4, length=L, penalty="gcv")
+
+
+# --------------------------------------------------------------------------- typed cells
+def test_typed_cells_are_recovered_and_chosen_with_few_parameters():
+    labels = "ABCABBCAAC"  # three types on ten cells; the truth is typed
+    factor = {"A": 0.8, "B": 1.0, "C": 1.3}
+    ei = np.array([factor[c] for c in labels])
+    fit = fit_output_error_field(_shapes(ei, 1e-4, seed=3), LOADS, n_cells=10, length=L,
+                                 cell_types=labels)
+    assert fit.model in ("typed", "typed+clamp")
+    assert fit.cell_types == tuple(labels)
+    assert fit.effective_parameters <= 4.0 + 1e-9  # 3 types (+ the clamp's own)
+    # tied: every cell of a letter has the same EI (the clamp cell may be free)
+    for c in factor:
+        cells = [i for i, v in enumerate(labels) if v == c and (i or fit.model == "typed")]
+        assert np.ptp(fit.stiffness[cells]) <= 1e-12 * fit.stiffness[cells[0]]
+    assert np.sqrt(np.mean((fit.stiffness / ei - 1) ** 2)) <= 5e-3
+    assert "one EI per type" in fit.penalty_reason
+    # the typed fit alone, as the study refits the chosen model
+    alone = fit_output_error_field(_shapes(ei, 1e-4, seed=3), LOADS, n_cells=10, length=L,
+                                   cell_types=labels, model=fit.model)
+    assert np.allclose(alone.stiffness, fit.stiffness, rtol=1e-6)
+
+
+def test_typed_cells_are_not_chosen_where_the_truth_is_not_typed():
+    labels = "ABABABABAB"  # alternate labels on a smooth gradient: no type explains it
+    ei = np.linspace(1.6, 0.6, 10)
+    fit = fit_output_error_field(_shapes(ei, 1e-4, seed=4), LOADS, n_cells=10, length=L,
+                                 cell_types=labels)
+    assert fit.model == "per-cell"
+    assert fit.cell_types is None
+    assert "one EI per cell" in fit.penalty_reason
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    ({"model": "typed"}, "needs cell_types"),
+    ({"model": "cells"}, "model must be"),
+    ({"cell_types": "AB"}, "one label per cell"),
+    ({"cell_types": "A" * 10, "model": "typed"}, "needs cell_types with two or more"),
+])
+def test_typed_cells_bad_input(kw, match):
+    with pytest.raises(ValueError, match=match):
+        fit_output_error_field(_shapes(np.ones(10)), LOADS, n_cells=10, length=L, **kw)

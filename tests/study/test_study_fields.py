@@ -10,6 +10,7 @@ matplotlib import and the other charts (seconds).
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -123,3 +124,29 @@ def test_typed_without_a_sequence_is_a_scene_error() -> None:
         Scene.from_dict(scene_dict({}, ["polynomial", "typed"]))
     with pytest.raises(SceneError, match=r"\[lattice\] sequence"):  # a profile is not enough
         Scene.from_dict(scene_dict({"profile": [1.0] * 10}, ["typed"]))
+
+
+def test_the_output_error_field_keeps_one_stiffness_per_letter() -> None:
+    """With a sequence, the per-cell output-error fit also scores one EI per letter; on the
+    built-in ``sequence`` scene (30 cells, 4 letters) the typed field is kept (fewer
+    parameters, the same held-out shape error), its EI per cell within the issue's 3% of
+    EI_interior x profile over the interior cells (measured 1.5%; the free per-cell field:
+    18%), and the report says which field was kept."""
+    from rodlaw.study import load_scene
+
+    scene = load_scene("sequence")
+    with warnings.catch_warnings():  # its sinusoidal and ridge laws warn (not monotone)
+        warnings.simplefilter("ignore")
+        study = compute_study(scene)
+    oef = study.metrics["output_error_field"]
+    assert oef["run"] and oef["model"] in ("typed", "typed+clamp")
+    assert oef["effective_parameters"] <= 4 + 1 + 1e-9
+    ei = np.asarray(oef["stiffness_profile"]["EI"])
+    labels = np.array(list(scene.lattice.cell_types))
+    for letter in set(labels):  # tied per letter (the clamp cell may have its own)
+        tied = ei[1:][labels[1:] == letter]
+        np.testing.assert_allclose(tied, tied[0], rtol=1e-12)
+    err = oef["stiffness_profile"]["error_vs_reference"]
+    assert err["rms_relative_interior"] <= 0.03
+    assert study.metrics["selected"]["estimator"] == "output-error-field"
+    assert "one EI per letter" in render_report(json_ready(study.metrics), rendered=False)

@@ -29,6 +29,20 @@ loads, **generalized cross-validation** ``GCV = N |r|^2 / (N - tr H)^2`` (``H`` 
 of the linearized penalized problem, ``N`` the residual coordinates at s > 0), its minimum.
 A number is used as given.
 
+Typed cells
+-----------
+With ``cell_types`` (one label per cell, e.g. a sequence) the automatic choice also scores
+two tied fields: one EI per type (``p = T c``, ``T`` the 0/1 map of cells to types, no
+penalty: a few parameters) and one EI per type with the clamp cell free (an explicit end term
+for the clamp's boundary layer). All candidates are scored alike (held-out RMS, or GCV) and
+the rule takes the **fewest effective parameters** (``tr H``; the number of types, plus one
+for the end term) within one standard error of the best: a typed field is kept only where
+the shapes support it as well as the free field. Measured on the built-in ``sequence``
+scene (30 cells, 4 letters, three loads): the typed field with the end term is chosen
+(5 parameters against 11.4), per-cell EI 1.3 % RMS from the profile over the interior cells
+(the free field: 18 %), the same validation error. ``model="typed"`` or ``"typed+clamp"``
+fits that field alone (the study's refits of the chosen model).
+
 The band
 --------
 The Gauss-Newton covariance of ``log EI``: ``sigma^2 (J^T J + lambda D2^T D2)^{-1}`` with the
@@ -112,8 +126,9 @@ class FieldOutputErrorFit:
         RMS over the stations of each load of ``|r_rod(s_j) - points_j| / L``.
     condition_number : float
         Of the centerline Jacobian d r / d log EI (all loads stacked; inf if rank deficient).
-    singular_values : ndarray of shape (m,)
-        Of that Jacobian (length units / L: the residual scale), descending.
+    singular_values : ndarray of shape (m,), or (k,) for a typed field
+        Of that Jacobian (length units / L: the residual scale), descending (with respect to
+        the k tied parameters of a typed field).
     unidentified : tuple of int
         Cells mostly in the directions of singular value below ``rcond`` times the largest.
     residual_variance : float
@@ -124,6 +139,11 @@ class FieldOutputErrorFit:
         The uniform EI of the starting homogeneous fit.
     seconds : float
         Wall time (s), penalty selection included.
+    model : str
+        The field fitted: ``"per-cell"`` (one EI per cell, penalized), ``"typed"`` (one EI
+        per label of ``cell_types``) or ``"typed+clamp"`` (and the clamp cell free).
+    cell_types : tuple of str or None
+        The labels per cell when a typed model was fitted.
     """
 
     edges: np.ndarray
@@ -143,6 +163,8 @@ class FieldOutputErrorFit:
     effective_parameters: float
     homogeneous_stiffness: float
     seconds: float
+    model: str = "per-cell"
+    cell_types: tuple[str, ...] | None = None
 
     def to_law(self) -> PiecewiseLaw:
         """The fitted field as a :class:`rodlaw.rod.PiecewiseLaw` of linear laws."""
@@ -270,10 +292,13 @@ def _lm(model: _Model, which: Sequence[int], p0: np.ndarray, lam: float, dtd: np
 
 
 def _refit_steps(model: _Model, rest: list[int], fit: tuple, offsets: np.ndarray, lam: float,
-                 dtd: np.ndarray, steps: int) -> np.ndarray:
+                 dtd: np.ndarray, steps: int, basis: np.ndarray | None = None) -> np.ndarray:
     """``steps`` Gauss-Newton steps of the fit on the loads ``rest`` from the full-data fit
-    ``fit`` (its stacked residual and Jacobian give the first step without a solve)."""
+    ``fit`` (its stacked residual and Jacobian give the first step without a solve); ``basis``
+    (m, k) restricts the steps to ``p = basis @ c``."""
     p, r_all, j_all = fit[0], fit[1], fit[2]
+    b = np.eye(p.size) if basis is None else basis
+    pen = b.T @ dtd @ b
     rows = np.concatenate([np.arange(offsets[k], offsets[k + 1]) for k in rest])
     r, j = r_all[rows], j_all[rows]
     for i in range(steps):
@@ -281,10 +306,34 @@ def _refit_steps(model: _Model, rest: list[int], fit: tuple, offsets: np.ndarray
             res, jac, sols = model.evaluate(p, rest)
             model.commit(rest, sols)
             r, j = np.concatenate(res), np.vstack(jac)
-        a = j.T @ j + lam * dtd
-        g = j.T @ r + lam * (dtd @ p)
-        p = p + np.linalg.lstsq(a, -g, rcond=1e-14)[0]
+        jb = j @ b
+        a = jb.T @ jb + lam * pen
+        g = jb.T @ r + lam * (b.T @ (dtd @ p))
+        p = p + b @ np.linalg.lstsq(a, -g, rcond=1e-14)[0]
     return p
+
+
+def _type_maps(cell_types: Sequence[str] | None, m: int) -> dict[str, np.ndarray]:
+    """The tied parameterizations of typed cells: ``{"typed": T, "typed+clamp": T'}`` (m, k)
+    0/1 maps of cells to parameters (``T'``: the clamp cell its own parameter); empty without
+    types, with one label, or when a map would not be smaller than the cells."""
+    if cell_types is None:
+        return {}
+    labels = list(cell_types) if isinstance(cell_types, str) else [str(v) for v in cell_types]
+    if len(labels) != m:
+        raise ValueError(f"cell_types must hold one label per cell ({m}), got {len(labels)}")
+    types = list(dict.fromkeys(labels))
+    if len(types) < 2:
+        return {}
+    t = np.zeros((m, len(types)))
+    t[np.arange(m), [types.index(v) for v in labels]] = 1.0
+    maps = {"typed": t}
+    clamp = np.column_stack([t, np.eye(m)[:, 0]])
+    clamp[0, :len(types)] = 0.0
+    clamp = clamp[:, np.any(clamp != 0, axis=0)]  # a type seen only at the clamp: no column
+    if clamp.shape[1] < m and clamp.shape[1] > t.shape[1]:
+        maps["typed+clamp"] = clamp
+    return {k: v for k, v in maps.items() if v.shape[1] < m}
 
 
 def _tip_start(data: list[_Load], length: float) -> float:
@@ -307,10 +356,19 @@ def _hat_trace(j: np.ndarray, lam: float, dtd: np.ndarray) -> tuple[float, np.nd
     return float(np.trace(ainv @ (j.T @ j))), ainv
 
 
-def _paired_one_se(scores: list[tuple[float, float, float]], folds: dict[float, np.ndarray],
-                   best: int) -> tuple[int, float, float]:
-    """The one-standard-error rule on paired differences: the largest weight whose held-out
-    RMS exceeds the best's by at most the standard error of that excess over the loads.
+def _describe(c: dict[str, Any]) -> str:
+    """A candidate field in words."""
+    if c["basis"] is None:
+        return f"one EI per cell, roughness weight {c['lam']:.3g}"
+    extra = " and the clamp cell free" if c["name"] == "typed+clamp" else ""
+    return f"one EI per type ({c['basis'].shape[1]} parameters{extra})"
+
+
+def _paired_one_se(scores: list[tuple[float, float, float]], folds: list[np.ndarray],
+                   best: int, sizes: Sequence[float]) -> tuple[int, float, float]:
+    """The one-standard-error rule on paired differences: the candidate of fewest effective
+    parameters ``sizes`` whose held-out RMS exceeds the best's by at most the standard error
+    of that excess over the loads.
 
     Every weight is scored on the same held-out loads, and which load is held out moves every
     weight's error alike (a hard load is hard for all): the spread of each weight's own
@@ -318,12 +376,12 @@ def _paired_one_se(scores: list[tuple[float, float, float]], folds: dict[float, 
     spread of the per-load differences is the uncertainty of the comparison. Returns
     (chosen index, its mean excess, the standard error of the excess).
     """
-    ref = folds[scores[best][0]]
+    ref = folds[best]
     out = (best, 0.0, 0.0)
-    for i, (lam, _, _) in enumerate(scores):
-        d = folds[lam] - ref
+    for i in range(len(scores)):
+        d = folds[i] - ref
         se = float(np.std(d, ddof=1) / math.sqrt(d.size))
-        if float(np.mean(d)) <= se and lam > scores[out[0]][0]:
+        if float(np.mean(d)) <= se and sizes[i] < sizes[out[0]]:
             out = (i, float(np.mean(d)), se)
     return out
 
@@ -333,7 +391,9 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
                            penalties: Sequence[float] | None = None, rcond: float = 1e-3,
                            max_iter: int = 100, xtol: float = 1e-8, tol: float = 1e-11,
                            start_stiffness: float | None = None,
-                           loo_steps: int | None = 2) -> FieldOutputErrorFit:
+                           loo_steps: int | None = 2,
+                           cell_types: Sequence[str] | None = None,
+                           model: str = "auto") -> FieldOutputErrorFit:
     """Fit per-cell stiffnesses EI_i to the centerlines of all loads through the forward solver.
 
     Parameters
@@ -369,6 +429,14 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
         same weight (the held-out centerline is then predicted by an exact forward solve);
         None refits to convergence (Levenberg-Marquardt, slower). Measured on 30 cells and
         three loads with noise: two steps give the converged refits' scores to 2 digits.
+    cell_types : sequence of str, optional
+        One label per cell, clamp first (e.g. a sequence ``"ATGC..."``): the automatic
+        choice also scores one EI per label, and one per label with the clamp cell free
+        (module notes).
+    model : {"auto", "per-cell", "typed", "typed+clamp"}, default "auto"
+        The field: ``"auto"`` chooses among the per-cell weights and (with ``cell_types`` and
+        ``penalty="auto"``) the typed fields; ``"per-cell"`` ignores the types; ``"typed"``
+        and ``"typed+clamp"`` fit that typed field alone (no penalty; ``cell_types`` needed).
 
     Returns
     -------
@@ -401,28 +469,39 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
     if loo_steps is not None and not (isinstance(loo_steps, int | np.integer)
                                       and loo_steps >= 1):
         raise ValueError(f"loo_steps must be an int >= 1 or None, got {loo_steps!r}")
+    if model not in ("auto", "per-cell", "typed", "typed+clamp"):
+        raise ValueError(f"model must be 'auto', 'per-cell', 'typed' or 'typed+clamp', got "
+                         f"{model!r}")
     L = float(length)
     m = int(n_cells)
+    maps = _type_maps(cell_types, m) if model != "per-cell" else {}
+    if model in ("typed", "typed+clamp") and model not in maps:
+        raise ValueError(f"model={model!r} needs cell_types with two or more labels (and, for "
+                         "'typed+clamp', a clamp cell whose label occurs elsewhere too)")
     data = _check(shapes, loads, L)
     nl = len(data)
     edges = np.linspace(0.0, L, m + 1)
     d2 = _second_difference(m)
     dtd = d2.T @ d2
-    model = _Model(data, edges, L, tol)
+    model_ = _Model(data, edges, L, tol)
     everything = list(range(nl))
     ei0 = _tip_start(data, L) if start_stiffness is None else float(start_stiffness)
     if not (math.isfinite(ei0) and ei0 > 0):
         raise ValueError(f"start_stiffness must be a finite number > 0, got {start_stiffness!r}")
     # the homogeneous fit: a uniform log EI
     ones = np.ones((m, 1))
-    p_h, _, j_h, _ = _lm(model, everything, np.full(m, math.log(ei0)), 0.0, dtd, max_iter,
+    p_h, _, j_h, _ = _lm(model_, everything, np.full(m, math.log(ei0)), 0.0, dtd, max_iter,
                          max(xtol, _START_XTOL), basis=ones)
     ei_h = float(math.exp(p_h[0]))
     n_res = sum(3 * int(np.count_nonzero(d.s > 0)) for d in data)
     scores: list[tuple[float, float, float]] = []
-    fits: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, int]] = {}
-    folds: dict[float, np.ndarray] = {}  # the held-out RMS per load, per weight
-    if isinstance(penalty, str):
+    cands: list[dict[str, Any]] = []  # every candidate field: name, lam, basis, fit, size
+    basis: np.ndarray | None = None
+    name = "per-cell"
+    if model in ("typed", "typed+clamp"):
+        name, basis, lam, rule, reason = model, maps[model], 0.0, "given", f"{model}, as given"
+        p, r, j, iters = _lm(model_, everything, p_h, 0.0, dtd, max_iter, xtol, basis=basis)
+    elif isinstance(penalty, str):
         if penalties is None:
             ref = float(np.trace(j_h.T @ j_h)) / max(float(np.trace(dtd)), 1e-300)
             grid = [ref * 10.0**k for k in _GRID]
@@ -432,61 +511,75 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
                 raise ValueError(f"penalties must be finite numbers >= 0, got {penalties!r}")
         grid = sorted(set(grid), reverse=True)  # each fit from the homogeneous one
         offsets = np.cumsum([0] + [3 * d.s.size for d in data])
-        p = p_h
-        for lam in grid:
-            fit = _lm(model, everything, p, lam, dtd, max_iter, xtol, mu0=_GRID_DAMPING)
-            fits[lam] = fit
+        cands = [{"name": "per-cell", "lam": lam, "basis": None} for lam in grid]
+        cands += [{"name": k, "lam": 0.0, "basis": b} for k, b in maps.items()]
+        for c in cands:
+            b = c["basis"]
+            c["fit"] = fit = _lm(model_, everything, p_h, c["lam"], dtd, max_iter, xtol,
+                                 basis=b, mu0=_GRID_DAMPING)
+            c["size"] = (_hat_trace(fit[2], c["lam"], dtd)[0] if b is None
+                         else float(b.shape[1]))
             if nl >= 3:
                 held = []
                 for h in everything:
                     rest = [k for k in everything if k != h]
                     if loo_steps is None:
-                        p_h_out = _lm(model, rest, p, lam, dtd, max_iter, xtol)[0]
+                        p_h_out = _lm(model_, rest, p_h, c["lam"], dtd, max_iter, xtol,
+                                      basis=b)[0]
                     else:
-                        p_h_out = _refit_steps(model, rest, fit, offsets, lam, dtd, loo_steps)
-                    r, _, sols = model.evaluate(p_h_out, [h])
-                    model.commit([h], sols)
+                        p_h_out = _refit_steps(model_, rest, fit, offsets, c["lam"], dtd,
+                                               loo_steps, basis=b)
+                    res_h, _, sols = model_.evaluate(p_h_out, [h])
+                    model_.commit([h], sols)
                     n_h = int(np.count_nonzero(data[h].s > 0))
-                    held.append(float(np.sqrt(r[0] @ r[0] / max(n_h, 1))))
-                scores.append((lam, float(np.mean(held)),
-                               float(np.std(held, ddof=1) / math.sqrt(nl))))
-                folds[lam] = np.array(held)
+                    held.append(float(np.sqrt(res_h[0] @ res_h[0] / max(n_h, 1))))
+                c["folds"] = np.array(held)
+                c["score"] = float(np.mean(held))
+                c["se"] = float(np.std(held, ddof=1) / math.sqrt(nl))
             else:
-                tr, _ = _hat_trace(fit[2], lam, dtd)
                 rr = float(fit[1] @ fit[1])
-                scores.append((lam, n_res * rr / max(n_res - tr, 1e-300) ** 2, math.nan))
-        best = min(range(len(scores)), key=lambda i: scores[i][1])
+                c["score"], c["se"] = n_res * rr / max(n_res - c["size"], 1e-300) ** 2, math.nan
+        scores = [(c["lam"], c["score"], c["se"]) for c in cands if c["basis"] is None]
+        best = min(range(len(cands)), key=lambda i: cands[i]["score"])
+        what = (f"over {len(grid)} roughness weights"
+                + (f" and the {' and '.join(maps)} field(s)" if maps else ""))
         if nl >= 3:
             rule = "leave-one-load-out"
-            chosen, excess, se = _paired_one_se(scores, folds, best)
-            reason = (f"the largest weight whose mean held-out centerline RMS "
-                      f"({scores[chosen][1]:.3g} L) is within one standard error of the best "
-                      f"({scores[best][1]:.3g} L at lambda = {scores[best][0]:.3g}), paired "
-                      f"over the same held-out loads: {excess:.3g} above it, standard error "
-                      f"{se:.3g} L; over {len(scores)} candidates")
+            chosen, excess, se = _paired_one_se([(c["lam"], c["score"], c["se"]) for c in cands],
+                                                [c["folds"] for c in cands], best,
+                                                [c["size"] for c in cands])
+            reason = (f"the fewest effective parameters ({cands[chosen]['size']:.3g}) whose mean "
+                      f"held-out centerline RMS ({cands[chosen]['score']:.3g} L) is within one "
+                      f"standard error of the best ({cands[best]['score']:.3g} L, "
+                      f"{_describe(cands[best])}), paired over the same held-out loads: "
+                      f"{excess:.3g} above it, standard error {se:.3g} L; {what}")
         else:
             rule, chosen = "gcv", best
             reason = (f"the minimum of generalized cross-validation ({nl} load(s): fewer than 3 "
-                      f"for leave-one-load-out) over {len(scores)} candidates")
-        lam = scores[chosen][0]
-        p, r, j, iters = fits[lam]
+                      f"for leave-one-load-out) {what}")
+        c = cands[chosen]
+        name, basis, lam = c["name"], c["basis"], c["lam"]
+        p, r, j, iters = c["fit"]
+        reason = f"{_describe(c)}: {reason}"
     else:
         lam, rule = float(penalty), "given"
         reason = "given"
-        p, r, j, iters = _lm(model, everything, p_h, lam, dtd, max_iter, xtol)
+        p, r, j, iters = _lm(model_, everything, p_h, lam, dtd, max_iter, xtol)
     # the final state at the adaptive resolution (the fixed-resolution fit checked)
-    res, jacs, sols = model.evaluate(p, everything, adaptive=True)
+    res, jacs, sols = model_.evaluate(p, everything, adaptive=True)
     r, j = np.concatenate(res), np.vstack(jacs)
     rms = np.array([float(np.sqrt(v @ v / max(int(np.count_nonzero(d.s > 0)), 1)))
                     for v, d in zip(res, data, strict=True)])
-    tr, ainv = _hat_trace(j, lam, dtd)
+    b = np.eye(m) if basis is None else basis  # the parameters: p = b @ c
+    jb = j @ b
+    tr, ainv = _hat_trace(jb, lam, b.T @ dtd @ b)
     sigma2 = float(r @ r) / max(n_res - tr, 1.0)
-    sd = np.sqrt(np.maximum(np.diag(ainv), 0.0) * sigma2)
+    sd = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", b, ainv, b), 0.0) * sigma2)
     ei = np.exp(p)
-    sv, vt = np.linalg.svd(j, full_matrices=False)[1:]
+    sv, vt = np.linalg.svd(jb, full_matrices=False)[1:]
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     small = sv < rcond * sv[0]
-    weight = np.sum(vt[small] ** 2, axis=0) if small.any() else np.zeros(m)
+    weight = b @ np.sum(vt[small] ** 2, axis=0) if small.any() else np.zeros(m)
     unidentified = tuple(int(i) for i in np.flatnonzero(weight > 0.5))
     out = FieldOutputErrorFit(
         edges=edges, stiffness=ei, band=np.stack([ei * np.exp(-2 * sd), ei * np.exp(2 * sd)],
@@ -495,7 +588,9 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
         penalty_reason=reason, iterations=int(iters), centerline_rms=rms,
         condition_number=cond, singular_values=sv, unidentified=unidentified,
         residual_variance=sigma2, effective_parameters=tr, homogeneous_stiffness=ei_h,
-        seconds=time.perf_counter() - t0)
+        seconds=time.perf_counter() - t0, model=name,
+        cell_types=None if basis is None else tuple(
+            list(cell_types) if isinstance(cell_types, str) else map(str, cell_types or ())))
     log.info("fit_output_error_field: %d cells, %d loads, lambda %.3g (%s), RMS %s, cond %.3g",
              m, nl, lam, rule, np.array2string(rms, precision=3), cond)
     return out

@@ -451,16 +451,19 @@ def _fit_output_error(family: str, measured: Sequence[Measured], inverses: Seque
 
 
 def _fit_output_error_field(scene: Scene, measured: Sequence[Measured],
-                            penalty: float | str = "auto") -> Any:
+                            penalty: float | str = "auto", model: str = "auto") -> Any:
     """:func:`rodlaw.estimators.fit_output_error_field`: one EI per lattice cell fitted to
-    these measured centerlines through the forward solver."""
+    these measured centerlines through the forward solver (with a sequence, one EI per letter
+    is a candidate too; ``model`` as there)."""
     from rodlaw.estimators import fit_output_error_field
 
+    types = scene.lattice.cell_types
     return fit_output_error_field([(m.s, m.points) for m in measured],
                                   [(m.force, m.moment) for m in measured],
                                   n_cells=int(scene.lattice.cells),
                                   length=float(scene.lattice.cells * scene.lattice.spacing),
-                                  penalty=penalty)
+                                  penalty=penalty, model=model,
+                                  cell_types=list(types) if types is not None else None)
 
 
 def _output_error_field(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
@@ -501,7 +504,12 @@ def _output_error_field(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
     if error is not None:
         profile["error_vs_reference"] = error
     entry.update({
-        "run": True, "stiffness_profile": profile, "penalty": float(fit.penalty),
+        "run": True, "stiffness_profile": profile, "model": fit.model,
+        "description": {"per-cell": "one EI per cell",
+                        "typed": "one EI per letter of the sequence",
+                        "typed+clamp": "one EI per letter of the sequence and the clamp cell's "
+                                       "own"}[fit.model],
+        "penalty": float(fit.penalty),
         "penalty_rule": fit.penalty_rule, "penalty_reason": fit.penalty_reason,
         "effective_parameters": float(fit.effective_parameters),
         "calibration_centerline_rms_error": [float(v) for v in fit.centerline_rms],
@@ -1146,7 +1154,7 @@ def _loo_output_error_laws(cal: Calibration, scene: Scene, oe_fit: Any, oef_fit:
         out[OUTPUT_ERROR_FIELD] = _loo_refits(
             cal, scene, OUTPUT_ERROR_FIELD, float(oef_fit.effective_parameters),
             lambda rest: _fit_output_error_field(scene, [cal.measured[j] for j in rest],
-                                                 oef_fit.penalty).to_law())
+                                                 oef_fit.penalty, oef_fit.model).to_law())
     return out
 
 
@@ -1629,8 +1637,8 @@ def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
         order.append(OUTPUT_ERROR_FIELD)
         oef = fits.output_error_field_entry
         reports[OUTPUT_ERROR_FIELD] = {
-            "chosen": (f"one EI per cell fitted to the centerlines through the forward solver, "
-                       f"penalty {oef['penalty']:.3g} ({oef['penalty_rule']}; "
+            "chosen": (f"{oef['description']} fitted to the centerlines through the forward "
+                       f"solver, penalty {oef['penalty']:.3g} ({oef['penalty_rule']}; "
                        f"{oef['effective_parameters']:.3g} effective parameters)"),
             "n_coefficients": len(oef["stiffness_profile"]["EI"])}
         exclusions[OUTPUT_ERROR_FIELD] = [

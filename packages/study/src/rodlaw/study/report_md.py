@@ -503,7 +503,8 @@ def _validation_rows(metrics: dict[str, Any], i: int, base: dict[str, Any]
     oef = metrics.get("output_error_field") or {}
     if oef.get("run") and oef.get("validation"):
         rows.append(_output_law_row(
-            f"output-error-field (one EI per cell, {oef['effective_parameters']:.3g} effective "
+            f"output-error-field ({oef['description']}, {oef['effective_parameters']:.3g} "
+            "effective "
             "parameters, fitted through the forward solver)", oef["validation"][i],
             base["model"]))
     if bu["centerline_rms_error"] is None:
@@ -558,7 +559,8 @@ def _output_error_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
             lines += [
                 f"Each cell's EI fitted to all calibration centerlines at once through the "
                 f"forward solver with exact sensitivities (rodlaw.estimators."
-                f"fit_output_error_field), roughness penalty {oef['penalty']:.3g} chosen by "
+                f"fit_output_error_field): {oef['description']}, roughness penalty "
+                f"{oef['penalty']:.3g}, chosen by "
                 f"{oef['penalty_rule']} ({_cell(oef['penalty_reason'])}), "
                 f"{oef['effective_parameters']:.3g} effective parameters, condition number "
                 f"of the centerline Jacobian {oef['condition_number']:.3g}, "
