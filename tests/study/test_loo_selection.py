@@ -130,10 +130,12 @@ def test_one_calibration_load_selects_on_shared_folds_and_names_the_rule() -> No
 def test_a_load_that_alone_calibrates_an_axis_uses_shared_folds_and_says_so() -> None:
     """3-D, three loads: only the second bends the rod about a1 (bend1); without it that law
     is not calibrated, so no leave-one-load-out score exists and the rule of fewer loads is
-    used (shared law-space folds on the primary axis), with the reason."""
+    used (shared law-space folds on the primary axis), with the reason. Only the first load
+    informs the primary axis (bend2: the others do not bend the rod about a2, their samples
+    are left out), so its folds are blocks along s: 16 cells give enough samples."""
     study = compute_study(Scene.from_dict({
         "name": "loo-3d",
-        "lattice": {"cells": 8},
+        "lattice": {"cells": 16},
         "calibration": [{"force": [0.0, 0.003, 0.0]}, {"force": [0.0, 0.0, 0.003]},
                         {"force": [0.0, 0.0, 0.0], "moment": [0.01, 0.0, 0.0]}],
         "validation": [{"force": [-0.001, 0.002, 0.002], "moment": [0.004, 0.0, 0.005]}],

@@ -489,7 +489,8 @@ def heatmap_job(cal: Any, estimators: dict[str, Any], tmp: Path
     lo, hi = (float(v) for v in np.ravel(np.asarray(est.domain_, dtype=float))[:2])
     pad = 0.1 * max(hi - lo, 1e-12)
     s_range, k_range = (0.0, float(cal.length)), (lo - pad, hi + pad)
-    loads = [i for i, inv in enumerate(cal.inverses) if cal.primary in inv.axes]
+    loads = cal.sample_loads.get(cal.primary) or [
+        i for i, inv in enumerate(cal.inverses) if cal.primary in inv.axes]
     samples = {}
     for i, smp in zip(loads, cal.samples[cal.primary], strict=True):
         keep = np.asarray(smp.weight, dtype=float) > 0

@@ -70,7 +70,8 @@ from .scene import LoadSpec, Scene, SceneError, load_scene
 
 __all__ = ["EXCLUDED_ATOL", "EXCLUDED_MAX_STEPS", "EXCLUDED_METHOD", "EXCLUDED_RTOL",
            "LOO_MIN_CURVATURE_FRACTION", "MAX_CENTERLINE_STRETCH", "OUTPUT_ERROR",
-           "OUTPUT_ERROR_FIELD", "ROD_ATOL", "ROD_RTOL", "Calibration", "CalibrationShapeError",
+           "OUTPUT_ERROR_FIELD", "PER_AXIS", "ROD_ATOL", "ROD_RTOL", "TWIST_RATE_SPAN",
+           "Calibration", "CalibrationShapeError",
            "Fits", "GroundTruth", "Measured", "Study",
            "StudyConvergenceError", "StudyResult", "Timer", "Validation", "calibrate",
            "compute_study", "fit", "ground_truth", "run_study", "select_estimator",
@@ -111,11 +112,19 @@ OUTPUT_ERROR = "output-error"
 #: The name of the per-cell output-error fit among the candidates (``[estimators]
 #: output_error_field``; its entry is ``metrics["output_error_field"]``).
 OUTPUT_ERROR_FIELD = "output-error-field"
+#: The candidate of a 3-D scene with one law per axis, each axis's family chosen by its own
+#: cross-validation (:func:`rodlaw.estimators.shared_cv_scores` on that axis's samples, the
+#: one-standard-error rule); a candidate like the families, where the axes choose different
+#: ones (``metrics["per_axis"]`` says what each axis chose, and why).
+PER_AXIS = "per-axis"
 #: The selection by leave-one-load-out shape error needs every fitted bending law calibrated
 #: without each load in turn: the other loads' largest |curvature| about each fitted axis must
 #: reach this fraction of all the loads' (else the selection keeps the default rule and
 #: ``selected.rule_note`` names the load that alone calibrates that axis).
 LOO_MIN_CURVATURE_FRACTION = 0.01
+#: The spread of twist rates (``ptp / max`` of |twist rate| over the twist samples) from
+#: which the twist gets a law of each family (3-D, frames); below it, a linear GJ.
+TWIST_RATE_SPAN = 0.5
 #: Relative tolerance of the 1-D search for the best uniform EI.
 UNIFORM_XTOL = 1e-6
 #: Curvature method of the inverse.
@@ -360,6 +369,8 @@ def _field_options(name: str, scene: Scene, length: float) -> dict[str, Any]:
 
     from rodlaw.estimators.registry import get
 
+    if name == PER_AXIS:  # the families of its axes were fitted with their own options
+        return {}
     factory = get(name).factory
     if not _is_field(factory):
         return {}
@@ -394,6 +405,20 @@ def _trim(samples: Any, s_min: float) -> Any:
     keep = np.asarray(samples.s) >= s_min - 1e-9 * max(s_min, 1.0)
     return replace(samples, **{k: np.asarray(getattr(samples, k))[keep]
                                for k in ("s", "kappa", "moment", "weight")})
+
+
+def _informative(samples: list[tuple[int, Any]]) -> list[tuple[int, Any]]:
+    """The (load, samples) of one axis that inform its law: those whose largest |curvature|
+    is at least :data:`LOO_MIN_CURVATURE_FRACTION` of the largest over the loads (a load that
+    does not bend or twist the rod about that axis gives samples of ~0 moment and curvature:
+    no information, and a cross-validation fold of them alone cannot be fitted). Empty: no
+    load does."""
+    peaks = [float(np.max(np.abs(np.asarray(x.kappa, float)), initial=0.0)) for _, x in samples]
+    top = max(peaks, default=0.0)
+    if not top > 0:
+        return []
+    return [x for x, p in zip(samples, peaks, strict=True)
+            if p >= LOO_MIN_CURVATURE_FRACTION * top]
 
 
 def _torsion_gj(samples: list[Any]) -> float | None:
@@ -545,31 +570,52 @@ def _stable_prediction(rod: Any, load: LoadSpec, s: np.ndarray, bounded: bool = 
     return sol, None
 
 
-def _uniform_rod(length: float, ei: float, gj: float) -> Any:
+def _uniform_rod(length: float, ei: float, ratios: tuple[float, float]) -> Any:
+    """Linear laws: EI about a2 (the primary axis of a 3-D rod), ``ratios`` = (EI1 / EI2,
+    GJ / EI2) fixed, so one factor scales all three stiffnesses."""
     from rodlaw.rod import LinearLaw, Rod
 
-    return Rod(length=length, bending=(LinearLaw(ei), LinearLaw(ei)), torsion=LinearLaw(gj))
+    return Rod(length=length, bending=(LinearLaw(ratios[0] * ei), LinearLaw(ei)),
+               torsion=LinearLaw(ratios[1] * ei))
 
 
 def _best_uniform(load: LoadSpec, s: np.ndarray, c: np.ndarray, length: float, ei_ref: float,
-                  gj_ratio: float) -> tuple[dict[str, Any], Any]:
-    """The uniform (linear) law whose prediction is closest to the lattice: min over EI."""
+                  ratios: tuple[float, float]) -> tuple[dict[str, Any], Any]:
+    """The uniform (linear) law whose prediction is closest to the lattice: min over one
+    factor of (EI1, EI2, GJ) with their ratios fixed (:func:`_uniform_ratios`; planar: EI)."""
     from scipy.optimize import minimize_scalar
 
     def rms(ei: float) -> float:
-        sol, _ = _stable_prediction(_uniform_rod(length, ei, gj_ratio * ei), load, s)
+        sol, _ = _stable_prediction(_uniform_rod(length, ei, ratios), load, s)
         return float("inf") if sol is None else _rms(
             centerline_error((s, c), sol, length=length)[1])
 
     res = minimize_scalar(rms, bounds=(0.5 * ei_ref, 2.0 * ei_ref), method="bounded",
                           options={"xatol": UNIFORM_XTOL * ei_ref})
     ei = float(res.x)
-    sol, why = _stable_prediction(_uniform_rod(length, ei, gj_ratio * ei), load, s)
+    sol, why = _stable_prediction(_uniform_rod(length, ei, ratios), load, s)
     if sol is None:
         raise RuntimeError(f"the best uniform law (EI = {ei:.6g}): {why}")
     e = centerline_error((s, c), sol, length=length)[1]
-    return {"EI": ei, "centerline_rms_error": _rms(e), "centerline_max_error": float(e.max()),
+    return {"EI": ei, "stiffnesses": {"bend1": ratios[0] * ei, "bend2": ei,
+                                      "twist": ratios[1] * ei},
+            "centerline_rms_error": _rms(e), "centerline_max_error": float(e.max()),
             "evaluations": int(res.nfev)}, sol
+
+
+def _uniform_ratios(cal: Calibration, gj: float | None) -> tuple[float, float]:
+    """(EI1 / EI2, GJ / EI2) of the uniform baselines: the lattice's references (EI about a1
+    where the section is not square, GJ under a pure twist), else GJ from the twist samples,
+    else 1 (a planar rod uses EI about its own axis and no twist)."""
+    ref = cal.reference
+    ei = ref["EI_interior"]
+    r1 = ref["a1"]["EI_interior"] / ei if isinstance(ref.get("a1"), dict) else 1.0
+    axes = ref.get("axes") or {}
+    if "twist" in axes:
+        r3 = axes["twist"]["EI_interior"] / ei
+    else:
+        r3 = gj / ei if gj is not None else 1.0
+    return float(r1), float(r3)
 
 
 def _law_checks(laws: dict[str, Any], infos: dict[str, dict[str, Any]],
@@ -770,10 +816,13 @@ class Calibration:
     inverses : tuple of InverseResult
         The inverse of each measured shape.
     samples : dict of str to list of LawSamples
-        Per axis (``"bend1"``, ``"bend2"``, ``"twist"``), the samples of every load that has
-        them, trimmed by ``[estimators] clamp_cells``.
+        Per axis (``"bend1"``, ``"bend2"``, ``"twist"``), the samples of every load that
+        informs that axis (:func:`_informative`), trimmed by ``[estimators] clamp_cells``.
+    sample_loads : dict of str to tuple of int
+        Per axis, the calibration load (0-based) of each entry of ``samples[axis]``.
     fit_axes : tuple of str
-        The bending axes the laws are fitted about; ``primary`` is the one reported.
+        The axes the laws are fitted about (the twist too where measured, 3-D);
+        ``primary`` is the bending axis reported.
     plane : str or None
         ``"xy"``/``"xz"`` for a planar scene, None for 3-D.
     """
@@ -789,6 +838,7 @@ class Calibration:
     fit_axes: tuple[str, ...]
     primary: str
     plane: str | None
+    sample_loads: dict[str, tuple[int, ...]] = field(default_factory=dict, repr=False)
 
     @property
     def planar_axis(self) -> str | None:
@@ -830,6 +880,10 @@ class Fits:
         by every candidate (:func:`rodlaw.estimators.shared_cv_scores` on the primary axis's
         samples, the scores of :data:`rodlaw.estimators.SHARED_CV_RULE`); None when the
         samples cannot make those folds (``cv_note`` says why).
+    per_axis : dict
+        3-D scenes with two or more fitted axes: ``{"axes": {axis: {"estimator", "chosen",
+        "score", "why"}}, "candidate": bool, "note"}``, the family each axis chose
+        (:data:`PER_AXIS`); empty otherwise.
     """
 
     calibration: Calibration = field(repr=False)
@@ -847,6 +901,7 @@ class Fits:
     cv_note: str | None = None
     output_error_field: Any = field(default=None, repr=False)
     output_error_field_entry: dict[str, Any] = field(default_factory=dict)
+    per_axis: dict[str, Any] = field(default_factory=dict)
 
     @property
     def names(self) -> list[str]:
@@ -974,15 +1029,18 @@ def calibrate(scene: Scene, *, timer: Timer | None = None, progress: Progress | 
                          zip(cal_eqs, scene.calibration, strict=True))
         inverses = tuple(_invert_calibration(scene, i, m) for i, m in enumerate(measured))
     s_min = scene.clamp_cells * scene.lattice.spacing
-    samples = {axis: [_trim(inv.axes[axis], s_min) for inv in inverses if axis in inv.axes]
-               for axis in ("bend1", "bend2", "twist")}
+    kept = {axis: _informative([(i, _trim(inv.axes[axis], s_min))
+                                for i, inv in enumerate(inverses) if axis in inv.axes])
+            for axis in ("bend1", "bend2", "twist")}
+    samples = {axis: [smp for _, smp in pairs] for axis, pairs in kept.items()}
     fit_axes = _fit_axes(scene, samples)
     planar_axis = _PLANE_AXIS[scene.plane] if scene.plane else None
     primary = planar_axis or ("bend2" if "bend2" in fit_axes else "bend1")
     return Calibration(scene=scene, lattice=lattice, length=float(lattice.length),
                        reference=reference, equilibria=cal_eqs, measured=measured,
                        inverses=inverses, samples=samples, fit_axes=tuple(fit_axes),
-                       primary=primary, plane=scene.plane)
+                       primary=primary, plane=scene.plane,
+                       sample_loads={a: tuple(i for i, _ in pairs) for a, pairs in kept.items()})
 
 
 def _references(scene: Scene, lattice: Any) -> dict[str, Any]:
@@ -1040,7 +1098,9 @@ def _invert_calibration(scene: Scene, i: int, m: Measured) -> Any:
 
 
 def _fit_axes(scene: Scene, samples: dict[str, list[Any]]) -> list[str]:
-    """The bending axes to fit: the plane's (planar), both that have samples (3-D)."""
+    """The axes to fit: the plane's (planar); both bending axes that have samples and the
+    twist where a calibration load twisted the rod (3-D: one law per axis, each chosen by
+    its own cross-validation)."""
     planar_axis = _PLANE_AXIS[scene.plane] if scene.plane else None
     if planar_axis:
         if not samples[planar_axis]:
@@ -1056,7 +1116,31 @@ def _fit_axes(scene: Scene, samples: dict[str, list[Any]]) -> list[str]:
             f"{scene.lattice.section[0]}x{scene.lattice.section[1]} is not square (so the "
             "law about one axis does not give the other): add such a load or measure "
             "frames")
+    if _twist_varies(samples):  # twist rates that vary: a law fitted per family
+        fit_axes.append("twist")
     return fit_axes
+
+
+def _twist_varies(by_axis: dict[str, list[Any]]) -> bool:
+    """Whether the twist samples can calibrate a twist law of their own: a twist measured
+    (:func:`_torsion_gj`; its moment at least :data:`LOO_MIN_CURVATURE_FRACTION` of the
+    bending moments', not the twist that large bending rotations cause) at rates that span at
+    least :data:`TWIST_RATE_SPAN` of the largest (a single pure torque twists every section
+    alike: one rate, so only GJ is identified and the torsion law is linear,
+    ``metrics["torsion"]``)."""
+    samples = by_axis["twist"]
+    if _torsion_gj(samples) is None:
+        return False
+
+    def peak(xs: list[Any]) -> float:
+        return max((float(np.max(np.abs(np.asarray(x.moment, float)), initial=0.0))
+                    for x in xs), default=0.0)
+
+    if peak(samples) < LOO_MIN_CURVATURE_FRACTION * peak(by_axis["bend1"] + by_axis["bend2"]):
+        return False
+    k = np.concatenate([np.abs(np.asarray(x.kappa, float))[np.asarray(x.weight, float) > 0]
+                        for x in samples])
+    return bool(k.size and np.ptp(k) >= TWIST_RATE_SPAN * float(np.max(k)))
 
 
 def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
@@ -1075,31 +1159,10 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
     StudyConvergenceError
         No estimator could be fitted.
     """
-    from rodlaw.estimators import FitReport
-
     timer, say = timer or Timer(), progress or _quiet
     say(f"[3/6] fitting {len(scene.estimators)} estimator(s): {', '.join(scene.estimators)}")
-    fitted: dict[str, dict[str, Any]] = {}
-    reports: dict[str, dict[str, Any]] = {}
-    laws: dict[str, dict[str, Any]] = {}
-    failures: dict[str, str] = {}
     with timer("fit"):
-        for name in scene.estimators:
-            try:
-                options = _field_options(name, scene, cal.length)
-                by_axis = {a: _fit_axis(name, scene.odd, cal.samples[a], options)
-                           for a in cal.fit_axes}
-                laws_axis = {a: _to_law(est, f"{name} ({a})") for a, (est, _) in by_axis.items()}
-            except (ValueError, RuntimeError, ArithmeticError) as exc:
-                failures[name] = f"{type(exc).__name__}: {exc}"
-                log.error("%s: the fit failed: %s", name, exc)
-                continue
-            fitted[name] = {a: est for a, (est, _) in by_axis.items()}
-            reports[name] = {a: FitReport(name=name, estimator=est, **info)
-                             for a, (est, info) in by_axis.items()}
-            laws[name] = laws_axis
-            for a, (_, info) in by_axis.items():
-                log.info("%s (%s): %s", name, a, info["chosen"])
+        fitted, reports, laws, failures = _fit_estimators(cal, scene)
     if not fitted:
         raise StudyConvergenceError(
             "no estimator could be fitted to the calibration samples: "
@@ -1110,6 +1173,8 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
         on_fitted(fitted)
     checks = {name: _law_checks(laws[name], {a: r.info() for a, r in reports[name].items()},
                                 cal.samples, list(cal.fit_axes)) for name in fitted}
+    with timer("fit"):
+        per_axis = _add_per_axis(cal, fitted, reports, laws, checks)
     with timer("output_error"):
         oe_fit, oe_entry = _output_error(scene, cal)
     with timer("output_error_field"):
@@ -1126,7 +1191,8 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
         say(f"[3/6] leave-one-load-out shape errors: {len(fitted)} estimator(s) x "
             f"{len(cal.measured)} held-out calibration load(s)")
         with timer("loo_selection"):
-            shape_scores = _loo_shape_scores(cal, scene, fitted, reports, checks, gj)
+            shape_scores = _loo_shape_scores(cal, scene, fitted, reports, checks, gj,
+                                             per_axis.get("families"))
             shape_scores.update(_loo_output_error_laws(cal, scene, oe_fit, oef_fit))
     cv_scores, cv_note = None, None
     if shape_scores is None:  # fewer loads: every candidate on the same law-space folds
@@ -1137,7 +1203,105 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
                 failures=failures, checks=checks, output_error=oe_fit,
                 output_error_entry=oe_entry, torsion_gj=gj, shape_scores=shape_scores,
                 shape_rule_note=shape_note, cv_scores=cv_scores, cv_note=cv_note,
-                output_error_field=oef_fit, output_error_field_entry=oef_entry)
+                output_error_field=oef_fit, output_error_field_entry=oef_entry,
+                per_axis=per_axis)
+
+
+def _fit_estimators(cal: Calibration, scene: Scene
+                    ) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]],
+                               dict[str, dict[str, Any]], dict[str, str]]:
+    """Every estimator of the scene on every fitted axis: (fitted estimators, FitReports,
+    laws, failures), the first three by name and axis; a fit that fails is recorded in
+    failures (name to why) and left out."""
+    from rodlaw.estimators import FitReport
+
+    fitted: dict[str, dict[str, Any]] = {}
+    reports: dict[str, dict[str, Any]] = {}
+    laws: dict[str, dict[str, Any]] = {}
+    failures: dict[str, str] = {}
+    for name in scene.estimators:
+        try:
+            options = _field_options(name, scene, cal.length)
+            by_axis = {a: _fit_axis(name, scene.odd, cal.samples[a], options)
+                       for a in cal.fit_axes}
+            laws_axis = {a: _to_law(est, f"{name} ({a})") for a, (est, _) in by_axis.items()}
+        except (ValueError, RuntimeError, ArithmeticError) as exc:
+            failures[name] = f"{type(exc).__name__}: {exc}"
+            log.error("%s: the fit failed: %s", name, exc)
+            continue
+        fitted[name] = {a: est for a, (est, _) in by_axis.items()}
+        reports[name] = {a: FitReport(name=name, estimator=est, **info)
+                         for a, (est, info) in by_axis.items()}
+        laws[name] = laws_axis
+        for a, (_, info) in by_axis.items():
+            log.info("%s (%s): %s", name, a, info["chosen"])
+    return fitted, reports, laws, failures
+
+
+def _add_per_axis(cal: Calibration, fitted: dict[str, dict[str, Any]],
+                  reports: dict[str, dict[str, Any]], laws: dict[str, dict[str, Any]],
+                  checks: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The :data:`PER_AXIS` candidate of a 3-D scene (added to ``fitted``, ``reports``,
+    ``laws`` and ``checks`` where the axes choose different families): per fitted axis, the
+    family of the smallest cross-validation error on folds shared by every family that the
+    law check accepts about that axis, within one standard error toward fewer effective
+    parameters (:data:`rodlaw.estimators.SHARED_CV_RULE` on that axis's samples). Among the
+    homogeneous families: a law along s is a candidate of its own on every axis (its
+    law-space error also absorbs the clamp's and the tip's boundary layers, which the
+    selection by shape judges)."""
+    from rodlaw.estimators import select, shared_cv_scores
+    from rodlaw.estimators.service import SHARED_CV_RULE
+
+    homogeneous = [n for n in fitted if not _is_field(fitted[n][cal.primary])]
+    if len(cal.fit_axes) < 2 or len(homogeneous) < 2:
+        return {}
+    axes: dict[str, Any] = {}
+    for axis in cal.fit_axes:
+        ok = {n: reports[n][axis] for n in homogeneous
+              if not _law_checks({axis: laws[n][axis]}, {axis: reports[n][axis].info()},
+                                 cal.samples, [axis])["excluded"]}
+        why = f"no family passes the law check about {axis}" if not ok else None
+        if ok:
+            with warnings.catch_warnings(record=True):  # refits on part of the data
+                warnings.simplefilter("always")
+                try:
+                    scores = shared_cv_scores(ok, cal.samples[axis])
+                except ValueError as exc:
+                    why = f"the cross-validation about {axis} cannot be made: {exc}"
+        if why is None:
+            sel = select(ok, rule=SHARED_CV_RULE, order=list(ok), shape_scores=scores)
+            why = None if sel["estimator"] is not None else f"every family is excluded " \
+                f"about {axis}"
+        if why is not None:
+            log.warning("per-axis laws: %s", why)
+            return {"axes": axes, "candidate": False, "note": why}
+        name = sel["estimator"]
+        axes[axis] = {"estimator": name, "chosen": reports[name][axis].info()["chosen"],
+                      "score": sel["score"], "why": sel.get("why")}
+    families = {a: e["estimator"] for a, e in axes.items()}
+    same = next((n for n in homogeneous if all(
+        n == f or _same_law(laws[n][a], laws[f][a], cal.samples[a]) for a, f in families.items())),
+        None)  # e.g. a spline of one basis function and a polynomial of degree 1
+    if same is not None:
+        return {"axes": axes, "candidate": False, "families": None,
+                "note": f"the laws chosen per axis are those of {same} on every axis: no other "
+                        "candidate"}
+    fitted[PER_AXIS] = {a: fitted[n][a] for a, n in families.items()}
+    reports[PER_AXIS] = {a: reports[n][a] for a, n in families.items()}
+    laws[PER_AXIS] = {a: laws[n][a] for a, n in families.items()}
+    checks[PER_AXIS] = _law_checks(laws[PER_AXIS],
+                                   {a: r.info() for a, r in reports[PER_AXIS].items()},
+                                   cal.samples, list(cal.fit_axes))
+    return {"axes": axes, "candidate": True, "families": families,
+            "note": "one law per axis: " + ", ".join(f"{a} {n}" for a, n in families.items())}
+
+
+def _same_law(a: Any, b: Any, samples: list[Any]) -> bool:
+    """Two laws of one axis equal to round-off (1e-9 of the moment range) at its samples."""
+    k = np.concatenate([np.asarray(x.kappa, dtype=float) for x in samples])
+    ma, mb = (np.asarray(law.moment(k), dtype=float) for law in (a, b))
+    scale = float(np.max(np.abs(ma), initial=0.0))
+    return bool(np.all(np.abs(ma - mb) <= 1e-9 * max(scale, 1e-300)))
 
 
 def _loo_output_error_laws(cal: Calibration, scene: Scene, oe_fit: Any, oef_fit: Any
@@ -1216,7 +1380,8 @@ def _effective_parameters(est: Any, report: Any) -> float:
 
 def _loo_shape_scores(cal: Calibration, scene: Scene, fitted: dict[str, dict[str, Any]],
                       reports: dict[str, dict[str, Any]], checks: dict[str, dict[str, Any]],
-                      gj: float | None) -> dict[str, dict[str, Any]]:
+                      gj: float | None, per_axis: dict[str, str] | None = None
+                      ) -> dict[str, dict[str, Any]]:
     """Per fitted estimator, its leave-one-load-out shape error (the selection's score).
 
     For each calibration load k, the estimator is refitted (same options) on the samples of
@@ -1246,14 +1411,15 @@ def _loo_shape_scores(cal: Calibration, scene: Scene, fitted: dict[str, dict[str
         if checks[name]["excluded"]:
             entry["excluded"] = "not scored: the law check excludes it"
             continue
-        options = _field_options(name, scene, cal.length)
+        families = (per_axis if name == PER_AXIS and per_axis
+                    else {a: name for a in cal.fit_axes})  # each axis refitted as chosen
         errors: list[float] = []
         for k, load in enumerate(scene.calibration):
             why = None
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 try:
-                    rod, bounded = _held_out_rod(name, k, cal, scene, options, gj)
+                    rod, bounded = _held_out_rod(families, k, cal, scene, gj, reports)
                 except (ValueError, RuntimeError, ArithmeticError) as exc:
                     why = (f"its refit without calibration load {k + 1} failed: "
                            f"{type(exc).__name__}: {_short_error(str(exc))}")
@@ -1331,20 +1497,31 @@ def _fold_warnings(caught: list[warnings.WarningMessage], where: str, notes: lis
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
-def _held_out_rod(name: str, k: int, cal: Calibration, scene: Scene, options: dict[str, Any],
-                  gj: float | None) -> tuple[Any, bool]:
-    """The rod of estimator ``name`` refitted without calibration load ``k``, and whether the
-    law check excludes the refitted law (its prediction then gets the bounded effort)."""
+def _held_out_rod(families: Mapping[str, str], k: int, cal: Calibration, scene: Scene,
+                  gj: float | None, reports: Mapping[str, Mapping[str, Any]]
+                  ) -> tuple[Any, bool]:
+    """The rod of the estimator ``families[axis]`` of each axis refitted without calibration
+    load ``k`` at the size it chose on all the loads (``reports``: the full fits;
+    :func:`rodlaw.estimators.service.pinned_options`, as the shared law-space folds do: the
+    candidate is a family at its size, and a refit on the loads left, e.g. a pure moment
+    whose curvature barely varies, cannot choose a size the full data do not support), and
+    whether the law check excludes the refitted law (its prediction then gets the bounded
+    effort)."""
+    from rodlaw.estimators.service import pinned_options
     from rodlaw.rod import LinearLaw, Rod
 
     s_min = scene.clamp_cells * scene.lattice.spacing
-    samples = {axis: [_trim(inv.axes[axis], s_min) for j, inv in enumerate(cal.inverses)
-                      if j != k and axis in inv.axes] for axis in ("bend1", "bend2", "twist")}
+    samples = {axis: [smp for _, smp in _informative(
+        [(j, _trim(inv.axes[axis], s_min)) for j, inv in enumerate(cal.inverses)
+         if j != k and axis in inv.axes])] for axis in ("bend1", "bend2", "twist")}
     laws, infos = {}, {}
     for axis in cal.fit_axes:
         if not samples[axis]:
             raise ValueError(f"no other calibration load bends the rod about {axis}")
-        est, infos[axis] = _fit_axis(name, scene.odd, samples[axis], options)
+        name = families[axis]
+        pinned = {o: v for o, v in pinned_options(name, reports[name][axis]).items()
+                  if o != "odd"}  # odd as in the full fit: the scene's
+        est, infos[axis] = _fit_axis(name, scene.odd, samples[axis], pinned)
         laws[axis] = _to_law(est, f"{name} ({axis})")
     bounded = bool(_law_checks(laws, infos, samples, list(cal.fit_axes))["excluded"])
     law1 = laws.get("bend1", laws.get("bend2"))
@@ -1353,7 +1530,8 @@ def _held_out_rod(name: str, k: int, cal: Calibration, scene: Scene, options: di
     ei0 = infos[cal.primary]["stiffness_at_zero"]
     if gj_k is None:  # as the validation's rods: GJ = the bending stiffness at zero
         gj_k = ei0 if math.isfinite(ei0) and ei0 > 1e-12 else 1e-12
-    return Rod(length=cal.length, bending=(law1, law2), torsion=LinearLaw(gj_k)), bounded
+    return Rod(length=cal.length, bending=(law1, law2),
+               torsion=laws.get("twist") or LinearLaw(gj_k)), bounded
 
 
 def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
@@ -1383,7 +1561,7 @@ def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
     with timer("validate"):
         rods, torsion_note = _rods(fits)
         gj = fits.torsion_gj
-        gj_ratio = (gj / cal.reference["EI_interior"]) if gj is not None else 1.0
+        gj_ratio = _uniform_ratios(cal, gj)
         for i, (ld, veq) in enumerate(zip(scene.validation, val_eqs, strict=True)):
             _validate_load(i, ld, veq, centerlines[i], fits, rods, gj_ratio, acc)
             if on_load is not None:
@@ -1446,8 +1624,8 @@ def _rods(fits: Fits) -> tuple[dict[str, Any], str | None]:
             note = ("no twist was measured in calibration (measure frames under a load that "
                     "twists the rod): the torsion law is taken linear with GJ = the bending "
                     "stiffness at zero; the 3-D predictions rest on that assumption")
-        tors = LinearLaw(gj if gj is not None else
-                         (ei0 if math.isfinite(ei0) and ei0 > 1e-12 else 1e-12))
+        tors = by_axis.get("twist") or LinearLaw(
+            gj if gj is not None else (ei0 if math.isfinite(ei0) and ei0 > 1e-12 else 1e-12))
         rods[name] = Rod(length=cal.length, bending=(law1, law2), torsion=tors)
     return rods, note
 
@@ -1457,7 +1635,7 @@ def _none_errors(why: str) -> dict[str, Any]:
 
 
 def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndarray],
-                   fits: Fits, rods: dict[str, Any], gj_ratio: float,
+                   fits: Fits, rods: dict[str, Any], gj_ratio: tuple[float, float],
                    acc: _Accumulator) -> None:
     """Validation load ``i``: every estimator's prediction, and the uniform baselines."""
     cal = fits.calibration
@@ -1483,6 +1661,8 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
                                    "centerline_max_error": None, "tip_error": None})
             acc.predictions[name].append(None)
         return
+    tip = veq.section_frames().rotations[-1]  # the lattice's tip section, from the clamp's
+    entry["tip_rotation_angle"] = float(np.linalg.norm(_rotation_vector(tip)))
     for name in fits.names:
         row: dict[str, Any] = dict(load_keys)
         excluded = fits.checks[name]["excluded"]
@@ -1506,12 +1686,33 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
             e = centerline_error((s, c), sol, length=cal.length)[1]
             row.update({"converged": True, "failed": None, "centerline_rms_error": _rms(e),
                         "centerline_max_error": float(e.max()), "tip_error": float(e[-1]),
+                        **_tip_rotation_error(sol, tip),
                         "model": sol.model, "method": sol.method, "stable": sol.stable})
             row.update(_extrapolation(sol, fits.estimators[name], cal.planar_axis))
         acc.predictions[name].append(sol)
         acc.rows[name].append(row)
     acc.uniform.append(_baselines(i, ld, s, c, cal, gj_ratio, entry, acc.failures))
     acc.baselines.append(entry)
+
+
+def _rotation_vector(r: np.ndarray) -> np.ndarray:
+    from rodlaw.lattice import rotation_vector
+
+    return np.asarray(rotation_vector(r), dtype=float)
+
+
+def _tip_rotation_error(sol: Any, tip: np.ndarray) -> dict[str, float]:
+    """The rod's tip section against the lattice's: ``tip_rotation_error``, the angle (rad)
+    of the rotation between them (each from its clamp frame), and ``tip_rotation_relative``,
+    that over the lattice's tip rotation angle. The lattice's tip section also turns by its
+    shear angle, which an unshearable rod does not have (a floor of about 1e-3 rad under a
+    tip force of the paper's size)."""
+    frames = np.asarray(sol.frames, dtype=float)
+    rod_tip = frames[-1] @ frames[0].T  # from the rod's clamp frame, as the lattice's
+    err = float(np.linalg.norm(_rotation_vector(rod_tip.T @ tip)))
+    angle = float(np.linalg.norm(_rotation_vector(tip)))
+    return {"tip_rotation_error": err,
+            "tip_rotation_relative": err / angle if angle > 0 else math.nan}
 
 
 def _bounded_effort(excluded: list[str]) -> dict[str, Any]:
@@ -1523,12 +1724,13 @@ def _bounded_effort(excluded: list[str]) -> dict[str, Any]:
 
 
 def _baselines(i: int, ld: LoadSpec, s: np.ndarray, c: np.ndarray, cal: Calibration,
-               gj_ratio: float, entry: dict[str, Any], failures: list[str]) -> Any:
+               gj_ratio: tuple[float, float], entry: dict[str, Any], failures: list[str]
+               ) -> Any:
     """The best uniform and the homogenized law against load ``i`` (into ``entry``)."""
     ei_h = cal.reference["EI_interior"]
     try:
         base, usol = _best_uniform(ld, s, c, cal.length, ei_h, gj_ratio)
-        hsol, herr = _stable_prediction(_uniform_rod(cal.length, ei_h, gj_ratio * ei_h), ld, s)
+        hsol, herr = _stable_prediction(_uniform_rod(cal.length, ei_h, gj_ratio), ld, s)
         if hsol is None:
             raise RuntimeError(f"the homogenized law (EI_interior): {herr}")
     except (RuntimeError, ValueError) as exc:  # recorded, like a failed prediction
@@ -1617,7 +1819,7 @@ def select_estimator(fits: Fits, val: Validation) -> dict[str, Any]:
             "message)" if len(why) > 200 else f"its prediction of {why}"
             for why in val.own_failures[name]]
     reports: dict[str, Any] = {name: fits.reports[name][cal.primary] for name in fits.names}
-    order = list(cal.scene.estimators)
+    order = list(cal.scene.estimators) + [n for n in fits.names if n == PER_AXIS]
     if fits.output_error is not None and (fits.shape_scores is not None
                                           or fits.cv_scores is not None):
         order.append(OUTPUT_ERROR)  # a candidate of the rules that score every candidate
@@ -1684,6 +1886,10 @@ def _estimator_entry(name: str, fits: Fits, val: Validation, truth: GroundTruth
                                        "fitted_range", "options", "n_samples")})
     entry["section_law_rms_error"] = truth.section_law[name]
     entry["fitted_axes"] = list(cal.fit_axes)
+    if name == PER_AXIS:  # its axes' families, each at its own size
+        entry["chosen"] = "; ".join(f"{a}: {e['estimator']}, {e['chosen']}"
+                                    for a, e in fits.per_axis["axes"].items())
+        entry["families"] = dict(fits.per_axis["families"])
     if len(cal.fit_axes) > 1:
         entry["axes"] = {a: r.info() for a, r in fits.reports[name].items()}
     elif cal.plane is None:  # 3-D with one axis calibrated (square section, checked above)
@@ -1897,6 +2103,7 @@ def to_metrics(cal: Calibration, fits: Fits, val: Validation, truth: GroundTruth
         "ground_truth": truth.truth,
         "output_error": oe_entry,
         "output_error_field": oef_entry,
+        "per_axis": {k: v for k, v in fits.per_axis.items() if k != "families"},
         "torsion": ({"GJ": gj, "source": "twist samples" if gj is not None else "assumed",
                      "note": val.torsion_note} if cal.plane is None else None),
         "tolerances": {"lattice_rtol": 1e-10, "rod_rtol": ROD_RTOL, "rod_atol": ROD_ATOL,
