@@ -186,7 +186,7 @@ def test_stiffness_references_square_axes_agree(paper_lattice: Lattice) -> None:
     for key in ("EI_interior", "EI_tip_deflection", "EI_tip_rotation"):
         assert a1[key] == pytest.approx(a2[key], rel=1e-6)
     with pytest.raises(ValueError, match="axis"):
-        stiffness_references(paper_lattice, axis="a3")
+        stiffness_references(paper_lattice, axis="a4")  # a3 (torsion) is valid
     with pytest.raises(ValueError, match="cells"):
         stiffness_references(Lattice.cantilever(cells=4))
 

@@ -261,7 +261,9 @@ def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, lab
               ) -> tuple[list[str], dict[str, Any]]:
     """Whether a fitted law may be selected: a positive stiffness at zero, and monotone on its
     fitted range unless the samples show its maximum (a kink). A law along s (``homogeneous``
-    False) needs a positive stiffness on the fitted range of every interval's law.
+    False) needs a positive stiffness at zero in every interval, and each interval's law
+    monotone on its fitted range unless the samples show its maximum
+    (:func:`_field_law_check`).
 
     Parameters
     ----------
@@ -279,7 +281,9 @@ def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, lab
     excluded : list of str
         Why it may not be selected (empty: it may).
     check : dict
-        ``{"monotone", "not_monotone_at": [[lo, hi], ...] | None, "kink_in_data"}``.
+        ``{"monotone", "not_monotone_at": [[lo, hi], ...] | None, "kink_in_data"}`` (a law
+        along s: ``not_monotone_at`` None, and ``not_monotone_cells``, the intervals whose law
+        is not monotone, where there are any).
     """
     from .base import from_samples
 
@@ -290,9 +294,8 @@ def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, lab
         excluded.append(f"its stiffness at zero curvature{label} is EI(0) = {ei0:.4g} <= 0 "
                         "(a law must resist bending: moment and curvature of one sign)")
     if getattr(law, "homogeneous", True) is False:  # a law along s: each cell's law
-        why = _field_law_check(law, label)
-        return excluded + why, {"monotone": not why, "not_monotone_at": None,
-                                "kink_in_data": None}
+        why, entry = _field_law_check(law, label, samples, info["law_rms_residual"])
+        return excluded + why, entry
     lo, hi = law.domain
     k = np.linspace(lo, hi, 1025)
     q, dq = (np.asarray(law.moment(k), dtype=float), np.asarray(law.stiffness(k), float))
@@ -306,8 +309,9 @@ def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, lab
         entry["not_monotone_at"] = runs
         X, y, _, _, _ = from_samples(samples)
         X = np.asarray(X, dtype=float)
-        shown = _kink_in_data(law, k, bad, X[:, 0] if X.ndim > 1 else X,
-                              np.asarray(y, dtype=float), info["law_rms_residual"])
+        kappa, moment = _mirrored(k, q, X[:, 0] if X.ndim > 1 else X,
+                                  np.asarray(y, dtype=float))
+        shown = _kink_in_data(law, k, bad, kappa, moment, info["law_rms_residual"])
         entry["kink_in_data"] = shown
         if not shown:
             where = " and ".join(f"[{a:.4g}, {b:.4g}]" for a, b in runs[:3]) + (
@@ -320,21 +324,117 @@ def law_check(law: Any, report: FitReport | Mapping[str, Any], samples: Any, lab
     return excluded, entry
 
 
-def _field_law_check(law: Any, label: str) -> list[str]:
+def _field_law_check(law: Any, label: str, samples: Any, residual: float
+                     ) -> tuple[list[str], dict[str, Any]]:
     """Why a law along s (``pieces()``: a homogeneous law and factor > 0 per interval) may not
-    be selected: a piece whose stiffness is not positive on its law's fitted range (``domain``;
-    at zero curvature when it has none)."""
-    bad: list[int] = []
-    for i, piece in enumerate(law.pieces()):
+    be selected, and its check entry.
+
+    Each interval's law must have a positive stiffness at zero curvature, and be monotone on
+    its law's fitted range (``domain``; at zero curvature when it has none) unless the samples
+    show its maximum (a kink): on each side where the interval's law first stops increasing
+    (at ``k*``, its largest moment magnitude before ``Q*``), the samples pooled over s must
+    reach past ``k*`` by :data:`KINK_MIN_SPAN` of that side's curvature range (a calibration
+    load bent the rod past the kink's curvature), and the interval's own samples beyond ``k*``
+    must stay at or below ``Q*`` (within :data:`KINK_MOMENT_TOL` law RMS residuals and one
+    grid step of the law). Pooling the curvatures over s lets a law whose sections kink at
+    one curvature (e.g. a homogeneous shape times a stiffness field) be shown by the most
+    loaded sections: a section near a free tip carries a small moment at every load.
+    """
+    from .base import from_samples
+
+    pieces = law.pieces()
+    X, y, _, _, s = from_samples(samples)
+    X = np.asarray(X, dtype=float)
+    kappa = X[:, 0] if X.ndim > 1 else X
+    y = np.asarray(y, dtype=float)
+    starts = np.array([float(p.start) for p in pieces])
+    cell = np.clip(np.searchsorted(starts, np.asarray(s, dtype=float), side="right") - 1, 0,
+                   len(pieces) - 1)
+    res = float(residual) if math.isfinite(residual) else 0.0
+    stiff_bad: list[int] = []
+    kinked: list[int] = []
+    not_shown: list[int] = []
+    for i, piece in enumerate(pieces):
         lo, hi = getattr(piece.law, "domain", (0.0, 0.0))
-        k = np.linspace(lo, hi, 257) if hi > lo else np.zeros(1)
-        dq = np.asarray(piece.law.stiffness(k), dtype=float)
-        if not np.all(dq > 0):
-            bad.append(i)
-    if not bad:
-        return []
-    return [f"its stiffness{label} is not positive on the fitted range in interval(s) "
-            f"{bad[:8]} of the field (a law must resist bending in every cell)"]
+        factor = piece.factor
+        c = float(factor(0.5 * (piece.start + piece.end)) if callable(factor) else factor)
+        zero = np.zeros(1)
+        if not float(np.asarray(piece.law.stiffness(zero), dtype=float)[0]) > 0:
+            stiff_bad.append(i)
+            continue
+        if not hi > lo:
+            continue
+        k = np.linspace(lo, hi, 257)
+        q = c * np.asarray(piece.law.moment(k), dtype=float)
+        dq = c * np.asarray(piece.law.stiffness(k), dtype=float)
+        floor = MIN_RELATIVE_STIFFNESS * float(np.max(np.abs(dq)))
+        bad = ~(dq > floor)
+        bad[1:] |= ~(np.diff(q) > 0)
+        if not bad.any():
+            continue
+        kinked.append(i)
+        step = float(np.max(np.abs(dq))) * float(k[1] - k[0])
+        kk, yy = _mirrored(k, q, kappa, y)
+        own = np.tile(cell == i, kk.size // kappa.size)
+        if not _kink_shown(k, q, bad, kk, yy, own, KINK_MOMENT_TOL * res + step):
+            not_shown.append(i)
+    why: list[str] = []
+    if stiff_bad:
+        why.append(f"its stiffness{label} at zero curvature is not positive in interval(s) "
+                   f"{stiff_bad[:8]} of the field (a law must resist bending in every cell)")
+    if not_shown:
+        why.append(f"its stiffness{label} is not positive on the fitted range in interval(s) "
+                   f"{not_shown[:8]} of the field (a law must resist bending in every cell), "
+                   "and no calibration load reached that maximum of the law (the samples do "
+                   "not show a kink there)")
+    entry = {"monotone": not kinked and not stiff_bad, "not_monotone_at": None,
+             "kink_in_data": None if not kinked else not not_shown}
+    if kinked:
+        entry["not_monotone_cells"] = kinked
+    return why, entry
+
+
+def _mirrored(k: np.ndarray, q: np.ndarray, kappa: np.ndarray, moment: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The samples and, for an odd law (``Q(-k) = -Q(k)`` on the symmetric grid ``k`` to
+    1e-9 of its moment range), their mirror images ``(-kappa, -moment)``: an odd fit (the
+    default) to samples of one sign has the mirror of their kink on the other side."""
+    if not (k.size and math.isclose(k[0], -k[-1], rel_tol=1e-12)):
+        return kappa, moment
+    if float(np.max(np.abs(q + q[::-1]))) > 1e-9 * max(float(np.ptp(q)), 1e-300):
+        return kappa, moment
+    return np.concatenate([kappa, -kappa]), np.concatenate([moment, -moment])
+
+
+def _kink_shown(k: np.ndarray, q: np.ndarray, bad: np.ndarray, kappa: np.ndarray,
+                moment: np.ndarray, own: np.ndarray, tol: float) -> bool:
+    """One interval's kink shown by the samples (see :func:`_field_law_check`): ``k``, ``q``,
+    ``bad`` its grid; ``kappa``, ``moment`` all samples, ``own`` those of the interval."""
+    for sign in (1.0, -1.0):
+        peak = _side_peak(k, q, bad, sign)
+        if peak is None:
+            continue
+        k_star, q_star = peak
+        far = float(np.max(sign * kappa)) if kappa.size else 0.0
+        if far <= 0 or far - sign * k_star < KINK_MIN_SPAN * far:
+            return False
+        beyond = own & (sign * kappa >= sign * k_star)
+        if beyond.any() and float(np.max(sign * moment[beyond])) > q_star + tol:
+            return False
+    return True
+
+
+def _side_peak(k: np.ndarray, q: np.ndarray, bad: np.ndarray, sign: float
+               ) -> tuple[float, float] | None:
+    """On the side ``sign`` of zero of the grid ``k`` (law moments ``q``), the first grid
+    point ``k*`` where the law stops increasing (``bad``) and its largest moment magnitude up
+    to there ``Q*``; None: monotone on that side."""
+    side = bad & (sign * k > 0)
+    if not side.any():
+        return None
+    k_star = float(k[side][np.argmin(sign * k[side])])
+    before = (sign * k >= 0) & (sign * k <= sign * k_star)
+    return k_star, float(np.max(sign * q[before]))
 
 
 def _runs(k: np.ndarray, bad: np.ndarray) -> list[list[float]]:
@@ -351,17 +451,17 @@ def _kink_in_data(law: Any, k: np.ndarray, bad: np.ndarray, kappa: np.ndarray,
     On each side of zero where the law stops increasing (first at the grid point ``k*``; its
     largest moment magnitude up to there ``Q*``), the samples beyond ``k*`` must span at least
     :data:`KINK_MIN_SPAN` of that side's curvature range and stay at or below ``Q*`` (within
-    :data:`KINK_MOMENT_TOL` law RMS residuals, and the law's change over one grid step).
+    :data:`KINK_MOMENT_TOL` law RMS residuals, and the law's change over one grid step). An
+    odd law is judged on the samples and their mirror images (:func:`_mirrored`).
     """
     step = float(np.max(np.abs(law.stiffness(k)))) * float(k[1] - k[0])  # grid resolution
     tol = KINK_MOMENT_TOL * float(residual if math.isfinite(residual) else 0.0) + step
+    q = np.asarray(law.moment(k), dtype=float)
     for sign in (1.0, -1.0):
-        side = bad & (sign * k > 0)
-        if not side.any():
+        peak = _side_peak(k, q, bad, sign)
+        if peak is None:
             continue
-        k_star = float(k[side][np.argmin(sign * k[side])])
-        before = (sign * k >= 0) & (sign * k <= sign * k_star)
-        q_star = float(np.max(sign * np.asarray(law.moment(k[before]), dtype=float)))
+        k_star, q_star = peak
         beyond = sign * kappa >= sign * k_star
         far = float(np.max(sign * kappa)) if kappa.size else 0.0
         if not beyond.any() or far <= 0 or far - sign * k_star < KINK_MIN_SPAN * far:

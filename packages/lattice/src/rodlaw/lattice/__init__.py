@@ -26,6 +26,7 @@ from .loads import LoadModel, NodalLoad, TipLoad, tip_wrench_forces
 from .newton import NewtonOptions
 from .relaxation import RelaxationOptions
 from .rotations import best_fit_rotation, rotation_vector
+from .section_law import SectionLawCurve, section_law_curve
 from .sections import (
     SectionFrames,
     SectionResultants,
@@ -35,7 +36,15 @@ from .sections import (
     section_resultants,
 )
 from .solve import METHODS, solve_static
-from .springs import DEFAULT_STRAIN_RANGE, CubicSpring, LinearSpring, SpringLaw, law_strain_range
+from .springs import (
+    DEFAULT_STRAIN_RANGE,
+    CubicSpring,
+    FamilySprings,
+    LinearSpring,
+    SpringLaw,
+    law_strain_range,
+    spring_law_from_spec,
+)
 from .stiffness import stiffness_references
 
 try:
@@ -55,6 +64,7 @@ __all__ = [
     "CubicSpring",
     "Equilibrium",
     "Factorization",
+    "FamilySprings",
     "LargeStrainWarning",
     "Lattice",
     "LatticeWarning",
@@ -66,6 +76,7 @@ __all__ = [
     "NodalLoad",
     "RelaxationOptions",
     "SectionFrames",
+    "SectionLawCurve",
     "SectionResultants",
     "SingularTangentError",
     "SpringLaw",
@@ -79,8 +90,10 @@ __all__ = [
     "rotation_vector",
     "section_curvature",
     "section_frames",
+    "section_law_curve",
     "section_resultants",
     "solve_static",
+    "spring_law_from_spec",
     "stiffness_references",
     "tip_wrench_forces",
 ]

@@ -1,6 +1,7 @@
 """Vectorized residual and tangent of a spring lattice.
 
-One energy per spring, ``U = k l0^2 * law.energy(l / l0)``, gives the internal
+One energy per spring, ``U = k l0^2 * law.energy(l / l0)`` (each spring's own law: one for
+all, or one per family, see :attr:`Lattice.spring_law`), gives the internal
 force (its gradient) and the tangent stiffness (its Hessian). For a spring
 from node a to node b with unit vector e, tension T and ``dT/dl``:
 
@@ -248,15 +249,16 @@ class Assembler:
         length = np.sqrt(np.einsum("ij,ij->i", d, d))
         unit = d / length[:, None]
         stretch = length / self._l0
-        tension = self._k * self._l0 * self.lattice.law.tension(stretch)
-        dtension = self._k * self.lattice.law.dtension(stretch)
+        law = self.lattice.spring_law  # per family where the lattice has a FamilySprings
+        tension = self._k * self._l0 * law.tension(stretch)
+        dtension = self._k * law.dtension(stretch)
         return SpringState(x=x, length=length, unit=unit, tension=tension, dtension=dtension,
                            strain=stretch - 1.0)
 
     def energy(self, st: SpringState) -> float:
         """Stored elastic energy of the springs."""
         stretch = st.length / self._l0
-        return float(np.sum(self._k * self._l0**2 * self.lattice.law.energy(stretch)))
+        return float(np.sum(self._k * self._l0**2 * self.lattice.spring_law.energy(stretch)))
 
     def external(self, st: SpringState, lam: float) -> np.ndarray:
         """External nodal forces (n_nodes, 3) at load factor lam."""

@@ -89,12 +89,33 @@ class ArcLength:
     min_length_ratio : float
         The solve gives up when the arc length falls below this fraction of
         the first one.
+    max_length_ratio : float
+        The arc length never grows beyond this multiple of the first one (>= 1;
+        default ``math.inf``: no cap). A cap keeps the converged path points
+        (``PathResult.states``) about evenly spaced, for tracing a curve.
+    stop_at_limit : bool
+        Stop at the first limit point (where the load factor turns back), with
+        ``converged = False``, ``info["stopped_at_limit"] = True`` and the reason
+        "stopped at the first limit point", after ``steps_past_limit`` converged
+        increments past it (the last states of the path).
+    steps_past_limit : int
+        Converged increments kept past the first limit point when ``stop_at_limit``
+        (>= 1; e.g. to see whether the structure localizes there).
+
+    When the path fails (the arc length falls below ``min_length_ratio`` or
+    ``max_steps`` run out) the result reports the limit points passed
+    (``info["limit_points"]``, load factors of the last converged points before
+    each turn) and the largest load factor reached (``info["max_load_factor"]``):
+    past a limit point the load lies beyond the structure's limit load.
     """
 
     initial: float = 0.1
     max_steps: int = 500
     target_iterations: int = 5
     min_length_ratio: float = 1e-6
+    max_length_ratio: float = math.inf
+    stop_at_limit: bool = False
+    steps_past_limit: int = 1
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.initial) and self.initial > 0):
@@ -105,6 +126,15 @@ class ArcLength:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
         if not 0 < self.min_length_ratio < 1:
             raise ValueError(f"min_length_ratio must lie in (0, 1), got {self.min_length_ratio!r}")
+        if not self.max_length_ratio >= 1:  # inf allowed: no cap
+            raise ValueError(f"max_length_ratio must be a number >= 1 (math.inf: no cap), got "
+                             f"{self.max_length_ratio!r}")
+        if not isinstance(self.stop_at_limit, bool):
+            raise ValueError(f"stop_at_limit must be True or False, got {self.stop_at_limit!r}")
+        if not (isinstance(self.steps_past_limit, int) and not isinstance(
+                self.steps_past_limit, bool) and self.steps_past_limit >= 1):
+            raise ValueError(f"steps_past_limit must be an integer >= 1, got "
+                             f"{self.steps_past_limit!r}")
 
 
 @dataclass
@@ -206,6 +236,7 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
     dl: float | None = None
     dl0 = 0.0
     limit_points: list[float] = []
+    past = 0  # converged increments past the first limit point
     dlam_prev = 1.0
     for _step in range(options.max_steps):
         st = asm.state(asm.full_positions(u))
@@ -213,8 +244,10 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
         try:
             fac = solver.factorize(asm.tangent(st, lam))
         except SingularTangentError as exc:
+            why, more = _path_report(f"arc length: {exc}", limit_points, factors, options,
+                                     stalled=False)
             return PathResult(u, lam, False, iterations, math.nan, math.nan, history, factors,
-                              states, f"arc length: {exc}")
+                              states, why, more)
         uf = fac.solve(f_ref)
         if dl is None:
             f0 = float(np.linalg.norm(f_ref))
@@ -267,13 +300,15 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
             dl *= 0.5
             log.info("arc length: increment failed, arc length cut to %.3g", dl)
             if dl < options.min_length_ratio * dl0:
+                why, more = _path_report(
+                    f"arc length fell below {options.min_length_ratio:g} of its first value at "
+                    f"load factor {lam:.6g}", limit_points, factors, options)
                 return PathResult(u, lam, False, iterations, norm, tol, history, factors, states,
-                                  f"arc length fell below {options.min_length_ratio:g} of its "
-                                  f"first value at load factor {lam:.6g}")
+                                  why, more)
             continue
         new_lam = lam + dlam
         if dlam * dlam_prev < 0:
-            limit_points.append(lam)
+            limit_points.append(float(lam))
             log.info("arc length: limit point near load factor %.6g", lam)
         dlam_prev = dlam
         if new_lam >= 1.0 and lam < 1.0:
@@ -294,13 +329,53 @@ def arc_length(asm: Assembler, solver: LinearSolver, opts: NewtonOptions,
         factors.append(lam)
         states.append(u.copy())
         log.info("arc length: load factor %.6g in %d iterations", lam, it)
+        if options.stop_at_limit and limit_points:
+            past += 1
+            if past >= options.steps_past_limit:
+                return PathResult(
+                    u, lam, False, iterations, norm, tol, history, factors, states,
+                    f"stopped at the first limit point, near load factor {limit_points[0]:.6g} "
+                    f"(ArcLength(stop_at_limit=True), {past} increment(s) past it)",
+                    {"limit_points": list(limit_points), "max_load_factor": float(max(factors)),
+                     "arc_length_steps": _step + 1, "stopped_at_limit": True})
         dl *= min(2.0, max(0.25, math.sqrt(options.target_iterations / max(it, 1))))
+        dl = min(dl, options.max_length_ratio * dl0)
         if lam < -1.0:
             break
-    lam_max = max(factors)
-    return PathResult(
-        u, lam, False, iterations, math.nan, math.nan, history, factors, states,
-        f"load factor 1 not reached in {options.max_steps} arc-length steps (largest load factor "
-        f"on the path {lam_max:.6g}; limit points near {limit_points}): the full load may lie "
-        "beyond the structure's limit load", {"limit_points": limit_points})
+    why, more = _path_report(
+        f"load factor 1 not reached in {options.max_steps} arc-length steps"
+        if lam >= -1.0 else "the path ran back below load factor -1 (the load reversed)",
+        limit_points, factors, options)
+    return PathResult(u, lam, False, iterations, math.nan, math.nan, history, factors, states,
+                      why, more)
+
+
+def _path_report(what: str, limit_points: list[float], factors: list[float],
+                 options: ArcLength, stalled: bool = True) -> tuple[str, dict[str, object]]:
+    """The reason and info of a failed arc-length path: its limit points and what to change.
+
+    Past a limit point the load lies beyond the structure's limit load (the advice is to
+    reduce it); with none passed, the path was cut short (the advice is more steps or a
+    smaller arc length).
+    """
+    lam_max = float(max(factors))
+    lps = [float(x) for x in limit_points]
+    info: dict[str, object] = {"limit_points": lps, "max_load_factor": lam_max}
+    if lps:
+        shown = ", ".join(f"{x:.6g}" for x in lps[:5]) + (f", ... ({len(lps)} in all)"
+                                                            if len(lps) > 5 else "")
+        advice = (f"the path passed {len(lps)} limit point(s), at load factors near [{shown}] "
+                  f"(the first near {lps[0]:.6g}; largest load factor reached {lam_max:.6g}): "
+                  f"the load lies beyond the structure's limit load, about {lam_max:.4g} times "
+                  f"the applied load; reduce the load below that (--force, --moment; no "
+                  f"equilibrium on this path carries more)")
+    elif stalled:
+        advice = (f"no limit point was passed (largest load factor reached {lam_max:.6g}): "
+                  f"raise ArcLength(max_steps=...) (now {options.max_steps}), lower "
+                  f"ArcLength(min_length_ratio=...) (now {options.min_length_ratio:g}) or "
+                  f"ArcLength(initial=...) (now {options.initial:g}) (Python API: "
+                  "solve_static(arc=...)), or allow more Newton iterations (--max-iter)")
+    else:
+        advice = f"no limit point was passed (largest load factor reached {lam_max:.6g})"
+    return f"{what}; {advice}", info
 

@@ -26,7 +26,7 @@ from .sections import (
     section_frames,
     section_resultants,
 )
-from .springs import SpringLaw, law_strain_range, spring_law_from_dict
+from .springs import FAMILIES, FamilySprings, SpringLaw, law_strain_range, spring_law_from_dict
 
 __all__ = ["Equilibrium"]
 
@@ -102,7 +102,7 @@ class Equilibrium:
         lat = self.lattice
         d = self.positions[lat.springs[:, 1]] - self.positions[lat.springs[:, 0]]
         stretch = np.linalg.norm(d, axis=1) / lat.rest_length
-        tension = lat.stiffness * lat.rest_length * lat.law.tension(stretch)
+        tension = lat.stiffness * lat.rest_length * lat.spring_law.tension(stretch)
         return tension, stretch - 1.0
 
     @property
@@ -136,7 +136,9 @@ class Equilibrium:
         """The largest spring strain the solve accepted without a LargeStrainWarning.
 
         ``solve_static(strain_limit=...)`` if given, else the spring law's
-        ``strain_range`` (``math.inf``: no limit).
+        ``strain_range`` (``math.inf``: no limit). With one law per family
+        (:class:`~rodlaw.lattice.FamilySprings`) each spring is checked against its own
+        family's (:attr:`strain_limits`); this is then the smallest of them.
         """
         if "strain_limit" in self.info:
             value = self.info["strain_limit"]
@@ -144,8 +146,31 @@ class Equilibrium:
         return law_strain_range(self.lattice.law)
 
     @property
+    def strain_limits(self) -> np.ndarray:
+        """The strain limit of each spring, shape (n_springs,) (see :attr:`strain_limit`).
+
+        ``solve_static(strain_limit=...)`` for every spring if given, else each spring's own
+        law's ``strain_range`` (``info["strain_limits"]``, by family, for a FamilySprings).
+        """
+        lat = self.lattice
+        by_family = self.info.get("strain_limits")
+        if isinstance(by_family, dict):
+            values = np.array([math.inf if by_family.get(f) is None else float(by_family[f])
+                               for f in FAMILIES])
+            return values[lat.family]
+        if "strain_limit" in self.info:
+            return np.full(lat.n_springs, self.strain_limit)
+        return lat.strain_ranges
+
+    @property
     def large_strain(self) -> bool:
-        """True when :attr:`max_strain` exceeds :attr:`strain_limit`."""
+        """True when a spring's strain ``|l / l0 - 1|`` exceeds its :attr:`strain_limits`.
+
+        With one law for all springs: :attr:`max_strain` > :attr:`strain_limit`.
+        """
+        if isinstance(self.info.get("strain_limits"), dict) or (
+                "strain_limit" not in self.info and isinstance(self.lattice.law, FamilySprings)):
+            return bool(np.any(np.abs(self.strains) > self.strain_limits))
         return self.max_strain > self.strain_limit
 
     @property
@@ -190,7 +215,8 @@ class Equilibrium:
         Keys: ``converged``, ``stable``, ``load_factor``, ``iterations``, ``residual``,
         ``tolerance``, ``load_steps``, ``method``, ``solver``, ``seconds``, ``max_strain``,
         ``max_strain_spring``, ``max_strain_cell``, ``strain_limit`` (None: no limit),
-        ``large_strain``; for cantilevers also ``tip_displacement`` and
+        ``large_strain``; with one law per family also ``strain_limits`` (by family, None:
+        no limit); for cantilevers also ``tip_displacement`` and
         ``centerline_stretch``. All numbers are finite for a result of
         :func:`~rodlaw.lattice.solve_static`.
         """
@@ -211,6 +237,8 @@ class Equilibrium:
             "strain_limit": None if math.isinf(self.strain_limit) else self.strain_limit,
             "large_strain": self.large_strain,
         }
+        if isinstance(self.info.get("strain_limits"), dict):
+            out["strain_limits"] = dict(self.info["strain_limits"])
         if self.lattice.layers is not None:
             out["tip_displacement"] = self.tip_displacement.tolist()
             out["centerline_stretch"] = self.centerline_stretch
@@ -298,7 +326,8 @@ class Equilibrium:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], *, law: SpringLaw | None = None) -> Equilibrium:
+    def load(cls, path: str | os.PathLike[str], *,
+             law: SpringLaw | FamilySprings | None = None) -> Equilibrium:
         """Read a result written by :meth:`save`.
 
         Only numbers and text are read: a file holding Python objects is refused,
@@ -307,8 +336,9 @@ class Equilibrium:
         Parameters
         ----------
         path : path-like
-        law : SpringLaw, optional
-            Needed only when the result was made with a custom spring law.
+        law : SpringLaw or FamilySprings, optional
+            Needed only when the result was made with a custom spring law (built-in laws,
+            and FamilySprings of them, are rebuilt from the file).
 
         Raises
         ------

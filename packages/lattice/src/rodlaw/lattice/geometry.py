@@ -18,12 +18,17 @@ from typing import Any
 import numpy as np
 
 from ._checks import MAX_MAGNITUDE, magnitude_range, positive_float, positive_int, section_shape
-from .springs import LinearSpring, SpringLaw, check_spring_law
+from .springs import (
+    FAMILIES,
+    FamilySprings,
+    LinearSpring,
+    SpringLaw,
+    bind_spring_law,
+    check_spring_law,
+    spring_strain_ranges,
+)
 
 __all__ = ["FAMILIES", "Lattice"]
-
-#: Spring families: edges along x, edges across the section, face diagonals.
-FAMILIES: tuple[str, ...] = ("axial", "transverse", "diagonal")
 
 
 def _family_stiffness(stiffness: float | Mapping[str, float]) -> np.ndarray:
@@ -60,8 +65,10 @@ class Lattice:
         most 1e100 in magnitude, rest lengths at least 1e-100).
     fixed : ndarray of bool, shape (n_nodes, 3)
         True where a coordinate is held at its reference value.
-    law : SpringLaw, optional
-        Tension as a function of stretch, shared by all springs (default linear).
+    law : SpringLaw or FamilySprings, optional
+        Tension as a function of stretch, shared by all springs (default linear), or one
+        law per spring family (:class:`~rodlaw.lattice.FamilySprings`, which needs every
+        spring's ``family``). :attr:`spring_law` evaluates it over all springs.
     family : ndarray of int, shape (n_springs,), optional
         Index into :data:`FAMILIES` per spring (-1 for none).
     cell : ndarray of int, shape (n_springs,), optional
@@ -78,7 +85,7 @@ class Lattice:
     springs: np.ndarray
     stiffness: np.ndarray
     fixed: np.ndarray
-    law: SpringLaw = field(default_factory=LinearSpring)
+    law: SpringLaw | FamilySprings = field(default_factory=LinearSpring)
     family: np.ndarray | None = None
     cell: np.ndarray | None = None
     layers: np.ndarray | None = None
@@ -118,7 +125,8 @@ class Lattice:
         force_scale = k * length  # the tension at 100 % strain
         magnitude_range(float(np.min(force_scale)), "stiffness x rest length", " (smallest)")
         magnitude_range(float(np.max(force_scale)), "stiffness x rest length", " (largest)")
-        check_spring_law(self.law)
+        if not isinstance(self.law, FamilySprings):
+            check_spring_law(self.law)
         for name, value in (("nodes", nodes), ("springs", springs), ("stiffness", k),
                             ("fixed", fixed)):
             value.setflags(write=False)
@@ -142,6 +150,7 @@ class Lattice:
         rest = length
         rest.setflags(write=False)
         object.__setattr__(self, "_rest_length", rest)
+        object.__setattr__(self, "_spring_law", bind_spring_law(self.law, self.family))
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -153,7 +162,7 @@ class Lattice:
         stiffness: float | Mapping[str, float] = 1.0,
         *,
         profile: Sequence[float] | np.ndarray | None = None,
-        law: SpringLaw | None = None,
+        law: SpringLaw | FamilySprings | None = None,
     ) -> Lattice:
         """The cantilever of unit cubes clamped at x = 0.
 
@@ -176,8 +185,9 @@ class Lattice:
         profile : sequence of float, shape (cells,), optional
             Factor > 0 per cell multiplying the stiffness of that cell's
             springs: a non-homogeneous rod.
-        law : SpringLaw, optional
-            Tension-stretch law of every spring (default linear).
+        law : SpringLaw or FamilySprings, optional
+            Tension-stretch law of every spring (default linear), or one per family, e.g.
+            ``FamilySprings(diagonal=CubicSpring(-30.0))``.
 
         Returns
         -------
@@ -265,8 +275,8 @@ class Lattice:
             k = k * _profile(profile, self.cells)[self.cell]
         return replace(self, stiffness=k)
 
-    def with_law(self, law: SpringLaw) -> Lattice:
-        """A copy whose springs follow ``law``."""
+    def with_law(self, law: SpringLaw | FamilySprings) -> Lattice:
+        """A copy whose springs follow ``law`` (one law, or a :class:`FamilySprings`)."""
         return replace(self, law=law)
 
     # ------------------------------------------------------------------ properties
@@ -282,6 +292,20 @@ class Lattice:
     def rest_length(self) -> np.ndarray:
         """Rest length of each spring, shape (n_springs,)."""
         return self._rest_length  # type: ignore[attr-defined,no-any-return]
+
+    @property
+    def spring_law(self) -> SpringLaw:
+        """The law over all springs at once: ``law``, or a FamilySprings bound to ``family``.
+
+        Its ``tension``, ``dtension`` and ``energy`` take the stretch of every spring, shape
+        (n_springs,) (see :func:`~rodlaw.lattice.springs.bind_spring_law`).
+        """
+        return self._spring_law  # type: ignore[attr-defined,no-any-return]
+
+    @property
+    def strain_ranges(self) -> np.ndarray:
+        """The ``strain_range`` of each spring's own law, shape (n_springs,)."""
+        return spring_strain_ranges(self.law, self.family)
 
     @property
     def cells(self) -> int | None:

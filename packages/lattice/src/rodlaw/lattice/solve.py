@@ -21,7 +21,7 @@ from .linsolve import LinearSolver, is_positive_definite, resolve_solver
 from .loads import LoadModel, NodalLoad, TipLoad
 from .newton import NewtonOptions, tolerance
 from .relaxation import RelaxationOptions, dynamic_relaxation
-from .springs import law_strain_range
+from .springs import FAMILIES, FamilySprings, law_strain_range
 
 __all__ = ["METHODS", "solve_static"]
 
@@ -91,8 +91,10 @@ def solve_static(
     method : {"newton", "arc-length", "relaxation"}
         ``newton``: Newton-Raphson with the exact tangent and adaptive load
         steps. ``arc-length``: Riks/Crisfield continuation, follows limit
-        points. ``relaxation``: dynamic relaxation (independent check; slow
-        for slender lattices).
+        points (a failed path reports those it passed, ``info["limit_points"]``,
+        and the largest load factor reached, ``info["max_load_factor"]``).
+        ``relaxation``: dynamic relaxation (independent check; slow for
+        slender lattices).
     rtol : float, optional
         Relative force tolerance, in (0, 1): converged when
         ``|R| <= atol + rtol |f_ext|`` (default 1e-10, 1e-8 for relaxation).
@@ -180,6 +182,10 @@ def solve_static(
     info: dict[str, Any] = {"rtol": rtol, "atol": atol, "n_free_dof": asm.n_free,
                             "half_bandwidth": asm.kd,
                             "strain_limit": None if math.isinf(limit) else limit}
+    per_family = strain_limit is None and isinstance(lattice.law, FamilySprings)
+    if per_family:  # each spring is checked against its own family's law
+        info["strain_limits"] = {f: None if math.isinf(r) else r
+                                 for f, r in lattice.law.strain_ranges.items()}  # type: ignore[union-attr]
 
     # the solvers test every residual, step and state for finiteness themselves: numpy's
     # floating-point warnings on the way (an overflowing iterate) would only be noise
@@ -263,12 +269,13 @@ def solve_static(
     if converged:
         log.info("equilibrium in %d iterations, %d load steps, %.3g s (|R| = %.3g)", iterations,
                  eq.load_steps, seconds, residual)
-        if eq.max_strain > limit:
-            cell = eq.max_strain_cell
-            where = f"spring {eq.max_strain_spring}" + ("" if cell is None else f", cell {cell}")
+        worst, worst_limit, law_name = _worst_strain(eq, limit, per_family)
+        if worst is not None:
+            cell = int(lattice.cell[worst])
+            where = f"spring {worst}" + ("" if cell < 0 else f", cell {cell}")
             warnings.warn(
-                f"the equilibrium strains a spring by {eq.max_strain:.3g} (|l/l0 - 1|, {where}), "
-                f"beyond the {limit:.3g} its spring law ({type(lattice.law).__name__}) is meant "
+                f"the equilibrium strains a spring by {abs(eq.strains[worst]):.3g} (|l/l0 - 1|, "
+                f"{where}), beyond the {worst_limit:.3g} its spring law ({law_name}) is meant "
                 "for (its strain_range): the numbers depend on the law's extrapolation, and an "
                 "inextensible rod model fitted to this shape would not describe the structure. "
                 "Lower "
@@ -284,6 +291,11 @@ def solve_static(
                     "(--load-steps N).")
         elif method == "relaxation":
             hint = "Or use method='newton' (--method newton, the default)."
+        elif method == "arc-length":  # the reason already says what to change
+            hint = ("(The path was followed by arc length already: past a limit point no "
+                    "other method reaches a larger load on it.)" if info.get("limit_points")
+                    else "Or try method='newton' (--method newton) with load_steps=<more> "
+                    "(--load-steps N).")
         else:
             hint = ("Try load_steps=<more> (--load-steps N), method='arc-length' "
                     "(--method arc-length, past limit points), or a larger max_iter "
@@ -294,6 +306,24 @@ def solve_static(
             positions=positions, load_factor=float(lam_reached), residual=float(residual),
             partial=eq)
     return eq
+
+
+def _worst_strain(eq: Equilibrium, limit: float,
+                  per_family: bool) -> tuple[int | None, float, str]:
+    """The spring most beyond its strain limit (None if none), its limit and its law's name."""
+    law = eq.lattice.law
+    if not per_family:
+        if eq.max_strain > limit:
+            return eq.max_strain_spring, limit, type(law).__name__
+        return None, limit, type(law).__name__
+    limits = eq.strain_limits
+    over = np.abs(eq.strains) / limits
+    worst = int(np.argmax(over))
+    if not over[worst] > 1.0:
+        return None, float(limits[worst]), ""
+    fam = int(eq.lattice.family[worst])
+    member = law.laws[fam]  # type: ignore[union-attr]
+    return worst, float(limits[worst]), f"{type(member).__name__}, {FAMILIES[fam]} family"
 
 
 def _strain_limit(value: object) -> float:

@@ -13,8 +13,9 @@ The layout follows the two directions:
     curvature methods of one static table (``rodlaw.rod.inverse.curvature.METHODS``);
     :func:`clamp_frame` first moves a shape given in any frame into the clamp frame.
 shared (this level)
-    the laws (``laws``; laws that vary along s in ``fields``), their fast scalar inverses
-    (``fastlaw``) and the input checks and warning class (``_checks``).
+    the laws (``laws``; laws that vary along s in ``fields``), their limit moment (the first
+    maximum of a kinkable law, ``limits``), their fast scalar inverses (``fastlaw``) and the
+    input checks and warning class (``_checks``).
 
 Every public name is importable from ``rodlaw.rod`` itself.
 """
@@ -30,6 +31,7 @@ from .fields import (
 )
 from .forward import (
     CollocationError,
+    MomentLimitError,
     PlanarSolution,
     Rod,
     RodSolution,
@@ -56,6 +58,7 @@ from .inverse import (
     rotation_to_x,
 )
 from .laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
+from .limits import LimitMoment, limit_moment, section_limits
 
 __all__ = [
     "ClampFrame",
@@ -64,7 +67,9 @@ __all__ = [
     "InverseResult",
     "Law",
     "LawSamples",
+    "LimitMoment",
     "LinearLaw",
+    "MomentLimitError",
     "NotInvertibleError",
     "PiecewiseField",
     "PiecewiseLaw",
@@ -86,9 +91,11 @@ __all__ = [
     "estimate_clamp_tangent",
     "invert_shape",
     "is_field_law",
+    "limit_moment",
     "planar_model",
     "planar_sensitivity",
     "rotation_to_x",
+    "section_limits",
     "solve_collocation",
     "solve_forward",
     "solve_planar",

@@ -1055,6 +1055,14 @@ def _references(scene: Scene, lattice: Any) -> dict[str, Any]:
         other = "a1" if ref_axis == "a2" else "a2"
         reference[other] = {k: float(v) for k, v in
                             stiffness_references(lattice, axis=other).items()}
+    if scene.plane is None:  # 3-D: each axis's interior section law (the twist's GJ too)
+        a1 = reference.get("a1") or {k: v for k, v in reference.items()
+                                     if k.startswith("EI_") or k in ("moment", "interior_spread")}
+        a2 = {k: v for k, v in reference.items()
+              if k.startswith("EI_") or k in ("moment", "interior_spread")}
+        a3 = {k: float(v) for k, v in stiffness_references(lattice, axis="a3").items()}
+        reference["axes"] = {"bend1": dict(a1), "bend2": a2,
+                             "twist": {"EI_interior": a3["GJ_interior"], **a3}}
     if scene.lattice.profile is not None:  # the stiffness factor per cell (DESIGN.md)
         reference["profile"] = list(scene.lattice.profile)
         # the per-cell EI the profile means: the homogeneous lattice's interior section law
@@ -1294,6 +1302,33 @@ def _add_per_axis(cal: Calibration, fitted: dict[str, dict[str, Any]],
                                    cal.samples, list(cal.fit_axes))
     return {"axes": axes, "candidate": True, "families": families,
             "note": "one law per axis: " + ", ".join(f"{a} {n}" for a, n in families.items())}
+
+
+def _stiffness_matrix(cal: Calibration) -> dict[str, Any] | None:
+    """``metrics["stiffness_matrix"]``: the 3x3 K at small curvature fitted to the interior
+    samples of every calibration load (:func:`rodlaw.estimators.stiffness_matrix_from_inverses`:
+    the cells of the reference's interior margin left out at both ends, the clamp's and the
+    tip's boundary layers), with its bands and couplings; ``{"note"}`` where it cannot be
+    fitted (the message says which direction no load excites). None: planar, or no frames
+    measured (no twist, so no 3x3 law)."""
+    from rodlaw.estimators import stiffness_matrix_from_inverses
+
+    scene = cal.scene
+    if cal.plane is not None or not scene.measurement.frames:
+        return None
+    h = scene.lattice.spacing
+    margin = max(2, scene.lattice.cells // 5)  # as the references' interior cuts
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            fit = stiffness_matrix_from_inverses(
+                cal.inverses, s_min=margin * h, s_max=cal.length - margin * h)
+    except ValueError as exc:
+        return {"K": None, "note": f"not fitted: {exc}"}
+    out = fit.to_dict()
+    out["s_range"] = [margin * h, cal.length - margin * h]
+    out["warnings"] = [str(w.message) for w in caught]
+    return out
 
 
 def _same_law(a: Any, b: Any, samples: list[Any]) -> bool:
@@ -1890,6 +1925,13 @@ def _estimator_entry(name: str, fits: Fits, val: Validation, truth: GroundTruth
         entry["chosen"] = "; ".join(f"{a}: {e['estimator']}, {e['chosen']}"
                                     for a, e in fits.per_axis["axes"].items())
         entry["families"] = dict(fits.per_axis["families"])
+    if set(fits.reports[name]) == {"bend1", "bend2", "twist"}:  # a 3-D law on every axis
+        diag = [fits.reports[name][a].info()["stiffness_at_zero"]
+                for a in ("bend1", "bend2", "twist")]
+        entry["stiffness_matrix"] = {
+            "K": np.diag(diag).tolist(),
+            "note": "the estimator's laws at zero curvature, one per axis (no couplings); "
+                    "the couplings are fitted in metrics.stiffness_matrix"}
     if len(cal.fit_axes) > 1:
         entry["axes"] = {a: r.info() for a, r in fits.reports[name].items()}
     elif cal.plane is None:  # 3-D with one axis calibrated (square section, checked above)
@@ -2104,6 +2146,7 @@ def to_metrics(cal: Calibration, fits: Fits, val: Validation, truth: GroundTruth
         "output_error": oe_entry,
         "output_error_field": oef_entry,
         "per_axis": {k: v for k, v in fits.per_axis.items() if k != "families"},
+        "stiffness_matrix": _stiffness_matrix(cal),
         "torsion": ({"GJ": gj, "source": "twist samples" if gj is not None else "assumed",
                      "note": val.torsion_note} if cal.plane is None else None),
         "tolerances": {"lattice_rtol": 1e-10, "rod_rtol": ROD_RTOL, "rod_atol": ROD_ATOL,

@@ -165,8 +165,8 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
         Markdown text referring to the figures by their file names.
     """
     lines = [f"# rodlaw study: {metrics['scene']['name']}", ""]
-    for section in (_summary_section, _scene_section, _law_section, _profile_section,
-                    _validation_section,
+    for section in (_summary_section, _scene_section, _law_section, _axes_section,
+                    _profile_section, _validation_section,
                     _output_error_section, _ground_truth_section, _closing_section):
         lines += section(metrics, rendered)
     return "\n".join(lines)
@@ -290,6 +290,63 @@ def _law_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
     lines += ["## Selection", "", *_selection_table(sel, len(metrics.get("calibration", [])))]
 
     return lines
+
+
+def _axes_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """3-D: each estimator's law per axis against the lattice's references, the family each
+    axis chose, and the 3x3 stiffness matrix at small curvature with its couplings."""
+    ref_axes = (metrics.get("reference") or {}).get("axes")
+    ests = metrics["estimators"]
+    fitted = [e for e in ests.values() if len(e.get("axes") or {}) > 1]
+    if not ref_axes or not fitted:
+        return []
+    axes = [a for a in ("bend1", "bend2", "twist") if any(a in e["axes"] for e in fitted)]
+    lines = ["## One law per axis (3-D)", "",
+             "Each axis's law is fitted to that axis's samples (section-frame curvature or "
+             "twist rate against the body moment), with its own cross-validation; the "
+             "stiffness at zero curvature against the lattice's interior section law under a "
+             "small pure tip moment about that axis (bend1: a1, bend2: a2, twist: a3, GJ):", ""]
+    rows = [["reference (lattice, interior)"]
+            + [_g(ref_axes[a]["EI_interior"], 6) if a in ref_axes else "" for a in axes]]
+    for name, e in ests.items():
+        if len(e.get("axes") or {}) < 2:
+            continue
+        cells = []
+        for a in axes:
+            info = e["axes"].get(a)
+            if info is None:
+                cells.append("linear GJ (see torsion)" if a == "twist" else "")
+                continue
+            k0 = info["stiffness_at_zero"]
+            rel = k0 / ref_axes[a]["EI_interior"] - 1 if a in ref_axes else None
+            cells.append(f"{_g(k0, 6)} ({100 * rel:+.3f}%)" if rel is not None else _g(k0, 6))
+        rows.append([name, *cells])
+    lines += _table(["law", *axes], rows)
+    per_axis = metrics.get("per_axis") or {}
+    if per_axis.get("axes"):
+        lines += ["", "Chosen per axis (cross-validation on folds shared by the homogeneous "
+                  "families, one standard error toward fewer parameters): "
+                  + "; ".join(f"{a}: {v['estimator']}" for a, v in per_axis["axes"].items())
+                  + ". " + _cell(per_axis.get("note", "")).capitalize() + "."]
+    km = metrics.get("stiffness_matrix")
+    if km and km.get("K") is not None:
+        k, band, c = km["K"], km["band"], km["couplings"]
+        names = ["bend1", "bend2", "twist"]
+        lines += ["", f"The 3x3 stiffness matrix at small curvature, `q = K kappa`, fitted "
+                  f"to the interior samples (s in [{km['s_range'][0]:g}, "
+                  f"{km['s_range'][1]:g}]) of every calibration load ({km['band_kind']} "
+                  "bands):", ""]
+        lines += _table(["K", *names], [
+            [names[i]] + [f"{_g(k[i][j], 5)} [{_g(band[i][j][0], 4)}, {_g(band[i][j][1], 4)}]"
+                          for j in range(3)] for i in range(3)])
+        lines += ["", "Couplings K_ij / sqrt(K_ii K_jj): "
+                  + ", ".join(f"{names[i]}-{names[j]} {c[i][j]:.2g} "
+                              f"[{km['coupling_band'][i][j][0]:.2g}, "
+                              f"{km['coupling_band'][i][j][1]:.2g}]"
+                              for i in range(3) for j in range(i + 1, 3)) + "."]
+    elif km:
+        lines += ["", f"The 3x3 stiffness matrix: {_cell(km.get('note', ''))}."]
+    return [*lines, ""]
 
 
 def _profile_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
@@ -453,6 +510,15 @@ def _validation_load(metrics: dict[str, Any], rendered: bool, i: int,
     rows = _validation_rows(metrics, i, base)
     lines += _table(["law", "RMS error / L", "max error / L", "tip error / L",
                      "x best uniform", "model", "extrapolated"], rows)
+    turns = [(name, e["validation"][i]) for name, e in ests.items()
+             if e["validation"][i].get("tip_rotation_error") is not None]
+    if turns and base.get("tip_rotation_angle"):
+        lines += ["", f"Tip section: the lattice's turns by {base['tip_rotation_angle']:.4g} rad "
+                  "(its shear angle included, which an unshearable rod does not have); each "
+                  "law's tip section differs from it by "
+                  + ", ".join(f"{name} {r['tip_rotation_error']:.3g} rad "
+                              f"({100 * r['tip_rotation_relative']:.3g}% of the angle)"
+                              for name, r in turns) + "."]
     ratios = [e["validation"][i].get("ratio_to_best_uniform") for e in ests.values()]
     ratios = [r for r in ratios if r is not None]
     if ratios:

@@ -158,7 +158,7 @@ def builtin_scenes() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-BUILTIN_SCENES: tuple[str, ...] = ("paper", "sequence")
+BUILTIN_SCENES: tuple[str, ...] = ("paper", "rect3d", "sequence")
 
 
 # ----------------------------------------------------------------------------- value checks

@@ -291,7 +291,7 @@ def _spring_state(lat: Lattice, positions: np.ndarray) -> tuple[np.ndarray, np.n
     """Tension (n_springs,) and strain (n_springs,) at ``positions`` (as Equilibrium does)."""
     d = positions[lat.springs[:, 1]] - positions[lat.springs[:, 0]]
     stretch = np.linalg.norm(d, axis=1) / lat.rest_length
-    tension = lat.stiffness * lat.rest_length * lat.law.tension(stretch)
+    tension = lat.stiffness * lat.rest_length * lat.spring_law.tension(stretch)
     return tension, stretch - 1.0
 
 

@@ -7,7 +7,7 @@ smallest model and the cheapest formulation; the formulations are the closed-for
 fast inverses, input checks) live one level up in :mod:`rodlaw.rod`.
 """
 
-from .collocation import CollocationError, solve_collocation
+from .collocation import CollocationError, MomentLimitError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
 from .planar import PlanarSolution, ShootingError, solve_planar
 from .rod import Rod, RodSolution, planar_model, solve_forward
@@ -16,6 +16,7 @@ from .spatial import SpatialSolution, solve_spatial
 
 __all__ = [
     "CollocationError",
+    "MomentLimitError",
     "PlanarSolution",
     "Rod",
     "RodSolution",

@@ -19,6 +19,10 @@ integral of the tangent) change by at most ``tol * L`` at the next doubling; tha
 is the returned solve's error estimate (a measured discretization error, not the tail of
 theta alone, which vanishes for a circle however many turns it winds).
 
+A load that asks more moment than the law carries (past its first maximum,
+:func:`rodlaw.rod.limit_moment`) raises :class:`MomentLimitError`, a CollocationError that
+names the limit, the demanded moment and the load factor reached.
+
 Stability (dead loads): the second variation ``int Q'(kappa) v'^2 + (F . t) v^2 ds``
 with ``v(0) = 0`` is positive definite, checked on the collocated operator
 (its smallest finite generalized eigenvalue).
@@ -43,9 +47,10 @@ from .._checks import check_scales, vector3
 from ..fastlaw import probing
 from ..fields import is_field_law
 from ..laws import Law
+from ..limits import section_limits
 from .planar import PlanarSolution, RodWarning
 
-__all__ = ["CollocationError", "solve_collocation"]
+__all__ = ["LIMIT_TOL", "CollocationError", "MomentLimitError", "solve_collocation"]
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +63,94 @@ _CORRECTOR = 0.5
 
 
 class CollocationError(RuntimeError):
-    """The collocation Newton iteration did not converge (or no resolution was fine enough)."""
+    """The collocation Newton iteration did not converge (or no resolution was fine enough).
+
+    When the continuation in the load factor stalled, ``load_factor`` is the factor it
+    reached (else None).
+    """
+
+    load_factor: float | None = None
+
+
+#: A continuation under a tip force that stalls counts as the law's limit (a kink) when the
+#: largest |section moment| of its last converged state, relative to that section's limit
+#: moment, is at least ``1 - LIMIT_TOL``. Near the fold of the load path the moment of the
+#: most loaded section (the clamp) approaches its limit from below; measured within 2e-5 on
+#: the cubic law (transverse dead forces 0.004 to 0.02, 1.1 to 7 times its limit over L), so
+#: 2% separates it from other stalls with room.
+LIMIT_TOL = 0.02
+
+
+class MomentLimitError(CollocationError):
+    """The load asks more moment than the law can carry: past its first maximum (a kink).
+
+    A pure tip moment is exact: every section carries it, so the solve fails when its
+    magnitude exceeds the smallest limit moment of its sign over the sections. Under a tip
+    force the most loaded section's moment changes with the shape: the continuation in the
+    load factor stalled with that section within :data:`LIMIT_TOL` of its limit.
+
+    Attributes
+    ----------
+    limit_moment : float
+        The limit moment of the critical section, signed as the branch (force x length).
+    demanded_moment : float
+        The moment asked of it (signed): the tip moment, or the largest section moment of the
+        last converged state where the continuation stalled.
+    load_factor : float
+        The load factor (of the full load, 1) the continuation reached.
+    s : float or None
+        Arc length of the critical section (length units); None: every section (a
+        homogeneous law under a pure moment).
+    pure : bool
+        True for a pure tip moment (the exact case).
+    """
+
+    def __init__(self, message: str, *, limit_moment: float, demanded_moment: float,
+                 load_factor: float, s: float | None = None, pure: bool = False) -> None:
+        super().__init__(message)
+        self.limit_moment = float(limit_moment)
+        self.demanded_moment = float(demanded_moment)
+        self.load_factor = float(load_factor)
+        self.s = None if s is None else float(s)
+        self.pure = bool(pure)
+
+    def __reduce__(self) -> tuple[Any, ...]:  # picklable with its keyword-only attributes
+        return (_rebuild_limit_error, (str(self), self.limit_moment, self.demanded_moment,
+                                       self.load_factor, self.s, self.pure))
+
+    def rescaled(self, length_unit: float, moment_unit: float) -> MomentLimitError:
+        """The same error with arc lengths times ``length_unit`` and moments times
+        ``moment_unit`` (a solve in scaled units, reported in the rod's own)."""
+        return MomentLimitError(
+            _limit_message(self.limit_moment * moment_unit, self.demanded_moment * moment_unit,
+                           self.load_factor, None if self.s is None else self.s * length_unit,
+                           self.pure),
+            limit_moment=self.limit_moment * moment_unit,
+            demanded_moment=self.demanded_moment * moment_unit, load_factor=self.load_factor,
+            s=None if self.s is None else self.s * length_unit, pure=self.pure)
+
+
+def _rebuild_limit_error(message: str, limit: float, demanded: float, lam: float,
+                         s: float | None, pure: bool) -> MomentLimitError:
+    return MomentLimitError(message, limit_moment=limit, demanded_moment=demanded,
+                            load_factor=lam, s=s, pure=pure)
+
+
+def _limit_message(limit: float, demanded: float, lam: float, s: float | None,
+                   pure: bool) -> str:
+    where = "every section" if s is None else f"the section at s = {s:.6g}"
+    if pure:
+        return (f"the tip moment {demanded:.6g} exceeds the law's limit moment {limit:.6g} "
+                f"(the first maximum of |Q(kappa)|, carried by {where}); no equilibrium "
+                f"exists, and the collocation Newton did not converge (load factor reached "
+                f"{lam:.4g} of 1): reduce |M| below {abs(limit):.6g}, or calibrate the law "
+                "on curvatures past its maximum if it should carry more")
+    return (f"the load asks more moment than the law can carry (a kink): {where} carries "
+            f"{demanded:.6g}, within {100 * LIMIT_TOL:g}% of its limit moment {limit:.6g} (the "
+            f"first maximum of |Q(kappa)|), where the continuation stalled; the collocation "
+            f"Newton did not converge (load factor reached {lam:.4g} of 1): reduce the load to "
+            f"about {lam:.3g} of it, or calibrate the law on curvatures past its maximum if it "
+            "should carry more")
 
 
 @lru_cache(maxsize=16)
@@ -130,6 +222,14 @@ class _System:
         j[-1] = k[-1] * self.D[-1]
         return j
 
+    def sections(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Arc length and moment of every node of the state ``theta``, shapes (n + 1,)."""
+        return self.s, np.asarray(self.law.moment(self.D @ theta), dtype=float)
+
+    def node_stiffness(self, theta: np.ndarray) -> np.ndarray:
+        """The law's stiffness at every node of the state ``theta``, shape (n + 1,)."""
+        return np.asarray(self.law.stiffness(self.D @ theta), dtype=float)
+
     def solve(self, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """The Newton step: ``jac^-1 rhs`` (dense LU)."""
         return np.linalg.solve(jac, rhs)
@@ -171,9 +271,13 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
     """Newton at full load from the guess; continuation in the load factor from the straight
     rod if that fails, or if its root lies farther than ``far`` (rad) from the guess (a poor
     guess can lead Newton to an equilibrium that winds loops the load path never reaches;
-    the direct root is kept if the continuation fails)."""
+    the direct root is kept if the continuation fails), or if a section of its root is past
+    a maximum of its law (negative stiffness: a falling branch the load path from the
+    straight rod reaches only through the law's limit moment, where the continuation stalls
+    and the solve reports :class:`MomentLimitError`)."""
     theta1, its, ok = sys_.newton(theta, 1.0, tol)
     total = its
+    ok = ok and not _past_a_maximum(sys_, theta1)
     if ok and float(np.max(np.abs(theta1 - theta))) <= far:
         return theta1, total
     # steps that turn the rod by about _STEP_ROTATION (the guess is the linear response),
@@ -188,11 +292,14 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
             if ok:
                 log.debug("collocation: load path failed at %.4g; the direct root is kept", lam)
                 return theta1, total
-            raise CollocationError(
+            exc = CollocationError(
                 f"collocation Newton did not converge (load factor reached {lam:.4g} of 1): "
                 "the load may exceed what the law can carry (a kink), or the solution winds "
                 "more than the resolution allows: raise the node budget max_nodes "
                 "(--max-nodes) or reduce the load")
+            exc.load_factor = lam
+            exc.state = current  # type: ignore[attr-defined]  # the last converged state
+            raise exc
         target = min(1.0, lam + step)
         predicted = current + (target - lam) * slope
         cand, its, conv = sys_.newton(predicted, target, tol)
@@ -204,6 +311,70 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
         else:
             step *= 0.5
     return current, total
+
+
+#: Doublings of the curvature range searched for the law's limit (from 4 times the
+#: curvature the largest possible moment gives at the stiffness at zero).
+_LIMIT_DOUBLINGS = 8
+
+
+def _moment_limit(sys_: _System, exc: CollocationError, k0: float
+                  ) -> MomentLimitError | None:
+    """The :class:`MomentLimitError` a stalled continuation amounts to, or None (another
+    stall). ``k0``: the smallest stiffness at zero curvature over s (force x length^2)."""
+    lam, state = exc.load_factor, getattr(exc, "state", None)
+    if lam is None or state is None:
+        return None
+    fx, fy = float(sys_.force[0]), float(sys_.force[1])
+    mz, length = float(sys_.moment), float(sys_.L)
+    pure = fx == 0.0 and fy == 0.0
+    with probing():
+        s, q = sys_.sections(state)
+        demand = abs(mz) + math.hypot(fx, fy) * length
+        scale = 4.0 * demand / k0 if k0 > 0 and math.isfinite(k0) else 1.0
+        if not (math.isfinite(scale) and scale > 0):
+            return None
+        for _ in range(_LIMIT_DOUBLINGS + 1):
+            pos, neg = section_limits(sys_.law, s, (-scale, scale))
+            if np.isfinite(pos).any() or np.isfinite(neg).any():
+                break
+            scale *= 2.0
+        else:
+            return None
+    if pure:
+        lim = pos if mz > 0 else neg
+        if not np.isfinite(lim).any():
+            return None
+        i = int(np.nanargmin(np.abs(lim)))
+        if not abs(mz) > abs(lim[i]):
+            return None
+        where = None if np.all(lim == lim[i]) else float(s[i])
+        return MomentLimitError(_limit_message(float(lim[i]), mz, lam, where, True),
+                                limit_moment=float(lim[i]), demanded_moment=mz,
+                                load_factor=lam, s=where, pure=True)
+    lim = np.where(q >= 0, pos, neg)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(np.isfinite(lim), np.abs(q) / np.abs(lim), 0.0)
+    i = int(np.argmax(ratio))
+    if not ratio[i] >= 1.0 - LIMIT_TOL:
+        return None
+    return MomentLimitError(_limit_message(float(lim[i]), float(q[i]), lam, float(s[i]), False),
+                            limit_moment=float(lim[i]), demanded_moment=float(q[i]),
+                            load_factor=lam, s=float(s[i]))
+
+
+#: A section is past a maximum of its law where its stiffness is below this fraction of
+#: minus the largest stiffness over the nodes (round-off of a stiffness that is ~0 at a peak).
+_FALLING_TOL = 1e-9
+
+
+def _past_a_maximum(sys_: _System, theta: np.ndarray) -> bool:
+    """True when a node of the state ``theta`` has a negative stiffness (a falling branch)."""
+    with probing():
+        k = np.asarray(sys_.node_stiffness(theta), dtype=float)
+    if not np.all(np.isfinite(k)):
+        return False
+    return bool(np.any(k < -_FALLING_TOL * max(float(np.max(np.abs(k))), 1e-300)))
 
 
 def _stable(sys_: _System, theta: np.ndarray) -> bool:
@@ -299,6 +470,11 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
 
     Raises
     ------
+    MomentLimitError
+        The load asks more moment than the law can carry (a kink; a CollocationError):
+        a pure tip moment beyond the law's limit moment, or a continuation that stalled
+        with a section within :data:`LIMIT_TOL` of its limit; with the limit, the demanded
+        moment and the load factor reached as attributes.
     CollocationError
         Newton or continuation failed, or ``max_nodes`` intervals did not resolve the
         shape (the message says how many turns the rod makes and what to change).
@@ -330,9 +506,15 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
     prev: tuple[_System, np.ndarray, np.ndarray, np.ndarray, float] | None = None
     change = math.inf
     while True:
-        with probing():  # Newton iterates may stray; the law is checked on the result below
-            theta, its = _continuation(sys_, theta, tol, max_steps,
-                                       far=1.0 if prev is None else math.inf)
+        try:
+            with probing():  # Newton iterates may stray; the law is checked on the result
+                theta, its = _continuation(sys_, theta, tol, max_steps,
+                                           far=1.0 if prev is None else math.inf)
+        except CollocationError as exc:
+            limit = _moment_limit(sys_, exc, k0)
+            if limit is None:
+                raise
+            raise limit from exc
         iterations += its
         a = _coefficients(theta)
         tangent, rc = _shape(theta, L)
@@ -446,6 +628,17 @@ class _FieldSystem(_System):
 
     def _kappa(self, th: np.ndarray) -> np.ndarray:
         return (th @ self.dx.T) * self.scale[:, None]
+
+    def node_stiffness(self, theta: np.ndarray) -> np.ndarray:
+        """The stiffness at every node (each element's law), shape (m (n + 1),)."""
+        kappa = self._kappa(theta.reshape(self.m, self.n + 1)).ravel()
+        return np.asarray(self.law.stiffness(kappa, self.s, interval=self.elem), dtype=float)
+
+    def sections(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Arc length and moment of every node (each element's law), shapes (m (n + 1),)."""
+        kappa = self._kappa(theta.reshape(self.m, self.n + 1)).ravel()
+        return self.s, np.asarray(self.law.moment(kappa, self.s, interval=self.elem),
+                                  dtype=float)
 
     def residual(self, theta: np.ndarray, lam: float) -> np.ndarray:
         m, n = self.m, self.n
@@ -619,9 +812,15 @@ def _solve_field(law: Any, L: float, f: np.ndarray, mz: float, follower: bool, t
     prev: tuple[_FieldSystem, np.ndarray, np.ndarray, np.ndarray, float] | None = None
     change = math.inf
     while True:
-        with probing():
-            theta, its = _continuation(sys_, theta, tol, max_steps,
-                                       far=1.0 if prev is None else math.inf)
+        try:
+            with probing():
+                theta, its = _continuation(sys_, theta, tol, max_steps,
+                                           far=1.0 if prev is None else math.inf)
+        except CollocationError as exc:
+            limit = _moment_limit(sys_, exc, float(lo))
+            if limit is None:
+                raise
+            raise limit from exc
         iterations += its
         a = _element_series(theta.reshape(m, sys_.n + 1))
         tangent, rc = _field_shape(sys_, theta)

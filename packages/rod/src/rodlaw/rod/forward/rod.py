@@ -13,7 +13,7 @@ import numpy as np
 from .._checks import SCALE_RANGE, check_scales, vector3
 from ..fields import is_field_law
 from ..laws import Law, LinearLaw, NotInvertibleError, TabulatedLaw, check_law
-from .collocation import CollocationError, solve_collocation
+from .collocation import CollocationError, MomentLimitError, solve_collocation
 from .elastica import elastica_shape, elastica_tip
 from .planar import (
     MAX_STEPS,
@@ -260,7 +260,10 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
     RuntimeError
         No equilibrium found (:class:`~rodlaw.rod.forward.planar.ShootingError`,
         :class:`~rodlaw.rod.forward.collocation.CollocationError`, or the 3-D shooting's
-        RuntimeError); the message says what to change.
+        RuntimeError); the message says what to change. A planar load that asks more moment
+        than the law can carry (past its first maximum: a kink) raises
+        :class:`~rodlaw.rod.forward.collocation.MomentLimitError` (a CollocationError with
+        ``limit_moment``, ``demanded_moment``, ``load_factor`` and ``s``).
     """
     f = vector3(force, "force")
     m = vector3(moment, "moment")
@@ -288,9 +291,12 @@ def solve_forward(rod: Rod, force: Any = (0, 0, 0), moment: Any = (0, 0, 0),
         unit = Rod(L / lref, bending=(_scaled_law(rod.bending[0], lref, eref),
                                       _scaled_law(rod.bending[1], lref, eref)),
                    torsion=_scaled_law(rod.torsion, lref, eref))
-        return _unscaled(_forward(unit, f * (lref * lref / eref), m * (lref / eref), follower,
-                                  method, rtol, atol, s / lref, max_nodes, int(max_steps)),
-                         lref, eref)
+        try:
+            sol = _forward(unit, f * (lref * lref / eref), m * (lref / eref), follower, method,
+                           rtol, atol, s / lref, max_nodes, int(max_steps))
+        except MomentLimitError as exc:  # its numbers in the rod's own units
+            raise exc.rescaled(lref, eref / lref) from exc
+        return _unscaled(sol, lref, eref)
     return _forward(rod, f, m, follower, method, rtol, atol, s, max_nodes, int(max_steps))
 
 
@@ -369,6 +375,8 @@ def _auto_planar(law: Law, L: float, f2: np.ndarray, mp: float, follower: bool, 
         log.info("shooting failed (%s): trying the collocation formulation", failure)
         try:
             sol, caught = collocation()
+        except MomentLimitError:  # the law's limit: the typed error as it is
+            raise
         except CollocationError as exc:
             raise CollocationError(f"no equilibrium found: shooting failed ({failure}), and so "
                                    f"did the collocation formulation ({exc})") from exc
