@@ -125,6 +125,9 @@ LOO_MIN_CURVATURE_FRACTION = 0.01
 #: The spread of twist rates (``ptp / max`` of |twist rate| over the twist samples) from
 #: which the twist gets a law of each family (3-D, frames); below it, a linear GJ.
 TWIST_RATE_SPAN = 0.5
+#: ``reference.section_law_curve`` is traced up to this factor times the largest clamp
+#: moment a calibration or validation load asks (or to the lattice's first limit point).
+SECTION_CURVE_MARGIN = 1.25
 #: Relative tolerance of the 1-D search for the best uniform EI.
 UNIFORM_XTOL = 1e-6
 #: Curvature method of the inverse.
@@ -436,11 +439,22 @@ def _torsion_gj(samples: list[Any]) -> float | None:
     return gj if gj > 0 else None
 
 
-def _output_error(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
-    """Output-error estimation (``[estimators] output_error``): (fit or None, metrics entry)."""
+def _output_error_family(scene: Scene, cal: Any, fitted: Mapping[str, Any]) -> str:
+    """``[estimators] output_error`` resolved: ``"auto"`` is the odd polynomial of the degree
+    the polynomial estimator chose on the primary axis's samples (see
+    :class:`~rodlaw.study.scene.Scene`)."""
+    if scene.output_error != "auto":
+        return scene.output_error
+    est = (fitted.get("polynomial") or {}).get(cal.primary)
+    degree = int(getattr(est, "complexity_", 1) or 1)  # the chosen degree
+    return "linear" if degree <= 1 else "cubic"  # a quintic only where asked for
+
+
+def _output_error(scene: Scene, cal: Any, family: str) -> tuple[Any, dict[str, Any]]:
+    """Output-error estimation of the law ``family`` (``[estimators] output_error``,
+    resolved by :func:`_output_error_family`): (fit or None, metrics entry)."""
     measured, plane, reference = cal.measured, cal.plane, cal.reference
-    family = scene.output_error
-    entry: dict[str, Any] = {"family": family}
+    entry: dict[str, Any] = {"family": family, "requested": scene.output_error}
     why = None
     if family == "none":
         why = "not requested ([estimators] output_error = \"none\")"
@@ -452,6 +466,12 @@ def _output_error(scene: Scene, cal: Any) -> tuple[Any, dict[str, Any]]:
         entry.update({"run": False, "note": why})
         return None, entry
     fit = _fit_output_error(family, measured, cal.inverses)
+    if not fit.success and scene.output_error == "auto" and family != "linear":
+        entry["note"] = (f"the {family} law chosen by the polynomial's degree did not "
+                         f"converge ({fit.message}): the linear law was fitted instead")
+        log.warning("output-error estimation: %s", entry["note"])
+        family = entry["family"] = "linear"
+        fit = _fit_output_error(family, measured, cal.inverses)
     ei0 = float(np.asarray(fit.law.stiffness(np.zeros(1)), dtype=float)[0])
     entry.update({
         "run": True, "params": [float(v) for v in fit.params], "stiffness_at_zero": ei0,
@@ -1071,7 +1091,7 @@ def _references(scene: Scene, lattice: Any) -> dict[str, Any]:
 
         spec = scene.lattice
         plain = Lattice.cantilever(cells=spec.cells, section=spec.section,
-                                   spacing=spec.spacing,
+                                   spacing=spec.spacing, law=spec.spring_law,
                                    stiffness=(dict(spec.stiffness)
                                               if isinstance(spec.stiffness, Mapping)
                                               else spec.stiffness))
@@ -1079,7 +1099,37 @@ def _references(scene: Scene, lattice: Any) -> dict[str, Any]:
             stiffness_references(plain, axis=ref_axis)["EI_interior"])
     if scene.lattice.cell_types is not None:  # the sequence's letter per cell
         reference["cell_types"] = list(scene.lattice.cell_types)
+    if scene.lattice.nonlinear:  # the lattice's own nonlinear law: the ground truth
+        reference["section_law_curve"] = _section_law_curve(scene, lattice, ref_axis)
     return reference
+
+
+def _section_law_curve(scene: Scene, lattice: Any, axis: str) -> dict[str, Any]:
+    """``reference.section_law_curve``: the interior section law traced by pure tip moments
+    about ``axis`` (:func:`rodlaw.lattice.section_law_curve`) up to
+    :data:`SECTION_CURVE_MARGIN` times the largest clamp moment any load of the scene asks
+    (``|M| + |F| L``, the small-deflection bound), or to the first limit point. A failed trace
+    is recorded with its reason (``kappa`` and ``moment`` then hold what was traced)."""
+    from rodlaw.lattice import ConvergenceError, section_law_curve
+
+    j = 2 if axis == "a2" else 1  # the moment's global component
+    arm = 1 if axis == "a2" else 2  # the force component that bends about that axis
+    length = scene.lattice.length
+    top = max(abs(ld.moment[j]) + abs(ld.force[arm]) * length
+              for ld in (*scene.calibration, *scene.validation))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            curve = section_law_curve(lattice, axis, moment_max=SECTION_CURVE_MARGIN * top)
+        except ConvergenceError as exc:
+            part = getattr(exc, "partial", None)
+            out = part.to_dict() if part is not None else {"kappa": [], "moment": [],
+                                                          "limit_moment": None}
+            out["note"] = f"the trace failed: {exc}"
+            return out
+    out = curve.to_dict()
+    out["warnings"] = [f"{w.category.__name__}: {w.message}" for w in caught]
+    return out
 
 
 def _calibration_lattice(lattice: Any, i: int, ld: LoadSpec) -> Any:
@@ -1184,7 +1234,7 @@ def fit(cal: Calibration, scene: Scene, *, timer: Timer | None = None,
     with timer("fit"):
         per_axis = _add_per_axis(cal, fitted, reports, laws, checks)
     with timer("output_error"):
-        oe_fit, oe_entry = _output_error(scene, cal)
+        oe_fit, oe_entry = _output_error(scene, cal, _output_error_family(scene, cal, fitted))
     with timer("output_error_field"):
         oef_fit, oef_entry = _output_error_field(scene, cal)
     gj = _torsion_gj(cal.samples["twist"]) if cal.plane is None else None
@@ -1304,6 +1354,43 @@ def _add_per_axis(cal: Calibration, fitted: dict[str, dict[str, Any]],
             "note": "one law per axis: " + ", ".join(f"{a} {n}" for a, n in families.items())}
 
 
+def _against_curve(law: Any, fitted: Sequence[float], curve: Mapping[str, Any],
+                   cal: Calibration) -> dict[str, Any]:
+    """An estimator's law against the lattice's ``reference.section_law_curve``:
+    ``limit_moment`` (the law's first maximum of the moment on its fitted range, force x
+    length; None: monotone there) with ``limit_curvature``, and ``law_error_vs_curve``, the
+    RMS over the curve's points inside the fitted range of the law's moment minus the
+    curve's, over the curve's moment range there (a law along s: its mean over the interior
+    cells, the curve's cuts)."""
+    from rodlaw.rod import is_field_law, limit_moment
+
+    lo, hi = float(fitted[0]), float(fitted[1])
+    lm = limit_moment(law, (lo, hi))
+    out: dict[str, Any] = {"limit_moment": None, "limit_curvature": None,
+                           "law_error_vs_curve": None}
+    if lm is not None and lm.positive is not None:
+        out.update(limit_moment=float(lm.positive), limit_curvature=float(lm.kappa_positive))
+    k = np.asarray(curve.get("kappa") or [], dtype=float)
+    m = np.asarray(curve.get("moment") or [], dtype=float)
+    inside = (k >= max(lo, 0.0)) & (k <= hi)
+    if np.count_nonzero(inside) < 2:
+        return out
+    k, m = k[inside], m[inside]
+    if is_field_law(law):
+        cells = cal.scene.lattice.cells
+        margin = int(curve.get("margin") or max(2, cells // 5))
+        h = cal.scene.lattice.spacing
+        s = (np.arange(margin, cells - margin) + 0.5) * h
+        pred = np.mean([np.asarray(law.moment(k, np.full(k.shape, si)), float) for si in s],
+                       axis=0)
+    else:
+        pred = np.asarray(law.moment(k), dtype=float)
+    span = float(np.ptp(np.concatenate([[0.0], m])))
+    out["law_error_vs_curve"] = (float(np.sqrt(np.mean((pred - m) ** 2))) / span
+                                 if span > 0 else None)
+    return out
+
+
 def _stiffness_matrix(cal: Calibration) -> dict[str, Any] | None:
     """``metrics["stiffness_matrix"]``: the 3x3 K at small curvature fitted to the interior
     samples of every calibration load (:func:`rodlaw.estimators.stiffness_matrix_from_inverses`:
@@ -1347,7 +1434,7 @@ def _loo_output_error_laws(cal: Calibration, scene: Scene, oe_fit: Any, oef_fit:
     if oe_fit is not None:
         out[OUTPUT_ERROR] = _loo_refits(
             cal, scene, OUTPUT_ERROR, float(len(oe_fit.params)),
-            lambda rest: _fit_output_error(scene.output_error, [cal.measured[j] for j in rest],
+            lambda rest: _fit_output_error(oe_fit.family, [cal.measured[j] for j in rest],
                                            [cal.inverses[j] for j in rest]).law)
     if oef_fit is not None:
         out[OUTPUT_ERROR_FIELD] = _loo_refits(
@@ -1925,6 +2012,10 @@ def _estimator_entry(name: str, fits: Fits, val: Validation, truth: GroundTruth
         entry["chosen"] = "; ".join(f"{a}: {e['estimator']}, {e['chosen']}"
                                     for a, e in fits.per_axis["axes"].items())
         entry["families"] = dict(fits.per_axis["families"])
+    curve = cal.reference.get("section_law_curve")
+    if curve is not None:  # a nonlinear lattice: the law against its own section law
+        entry.update(_against_curve(fits.laws[name][cal.primary], info["fitted_range"], curve,
+                                    cal))
     if set(fits.reports[name]) == {"bend1", "bend2", "twist"}:  # a 3-D law on every axis
         diag = [fits.reports[name][a].info()["stiffness_at_zero"]
                 for a in ("bend1", "bend2", "twist")]

@@ -16,6 +16,10 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     #                           # {random = [a, b, ...], seed = N} or {gradient = [clamp, tip]}
     # sequence = "ATGC..."      # or (not both): one letter per cell, with
     # types = {A = 0.8, T = 0.8, G = 1.2, C = 1.2}   # the stiffness factor > 0 of each letter
+    # springs = {law = "cubic", beta = 50.0}   # default linear: the tension-stretch law of
+    #                           # every spring (rodlaw.lattice.spring_law_from_spec), or per
+    #                           # family {diagonal = {law = "cubic", beta = -30.0}, ...}
+    #                           # (unnamed families linear); optional strain_range
 
     [[calibration]]             # one table per load, at least one
     force = [0.0, 0.004, 0.0]   # required: tip force (Fx, Fy, Fz), |force| <= 1e100
@@ -42,8 +46,9 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     #                           # symmetric), for the estimators that take the option
     # clamp_cells = 0           # default 0: leave the samples within this many cells of the
     #                           # clamp (its boundary layer) out of the fits
-    # output_error = "linear"   # default "linear": also fit the law through the forward
-    #                           # solver (rodlaw.estimators.fit_output_error); "cubic",
+    # output_error = "auto"     # default "auto": also fit the law through the forward
+    #                           # solver (rodlaw.estimators.fit_output_error), linear or
+    #                           # cubic as the polynomial estimator's degree; "linear", "cubic",
     #                           # "quintic" or "none"
     # output_error_field = "auto" # default "auto": with 3 or more planar dead calibration
     #                           # loads also fit one EI per cell to the centerlines
@@ -90,6 +95,7 @@ section orientations).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -273,6 +279,10 @@ class LatticeSpec:
     profile_form : mapping or None
         The ``random`` / ``gradient`` table the profile was resolved from (set on
         construction from a table ``profile``; None for a list, a sequence or no profile).
+    springs : mapping or None
+        The springs' tension-stretch law (:func:`rodlaw.lattice.spring_law_from_spec`:
+        ``{"law": "cubic", "beta": B}`` for every spring, or a law per family); None: linear.
+        Stored as the law's own ``to_dict()`` (checked on construction).
     """
 
     cells: int = 30
@@ -283,10 +293,12 @@ class LatticeSpec:
     sequence: str | None = None
     types: Mapping[str, float] | None = None
     profile_form: Mapping[str, Any] | None = None
+    springs: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         table: dict[str, Any] = {"cells": self.cells, "section": self.section,
-                                 "spacing": self.spacing, "stiffness": self.stiffness}
+                                 "spacing": self.spacing, "stiffness": self.stiffness,
+                                 "springs": self.springs}
         # a form (table or sequence) beside a resolved profile, as dataclasses.replace and
         # re-construction pass them: the resolved one is checked against the form
         if self.profile_form is not None:
@@ -311,6 +323,20 @@ class LatticeSpec:
         return self.cells * self.spacing
 
     @property
+    def spring_law(self) -> Any:
+        """The springs' law (:mod:`rodlaw.lattice` SpringLaw or FamilySprings; linear by
+        default)."""
+        from rodlaw.lattice import LinearSpring, spring_law_from_spec
+
+        return LinearSpring() if self.springs is None else spring_law_from_spec(
+            self.springs, name="[lattice] springs")
+
+    @property
+    def nonlinear(self) -> bool:
+        """Whether any spring law is not linear (the section law then is not either)."""
+        return self.springs is not None and "cubic" in json.dumps(dict(self.springs))
+
+    @property
     def cell_types(self) -> tuple[str, ...] | None:
         """The letter of each cell, clamp first (``cells`` of them), or None without a sequence."""
         return None if self.sequence is None else tuple(self.sequence)
@@ -322,7 +348,8 @@ class LatticeSpec:
         stiffness = dict(self.stiffness) if isinstance(self.stiffness, Mapping) else \
             self.stiffness
         return Lattice.cantilever(cells=self.cells, section=self.section, spacing=self.spacing,
-                                  stiffness=stiffness, profile=self.profile)
+                                  stiffness=stiffness, profile=self.profile,
+                                  law=self.spring_law)
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[lattice]`` table (TOML/JSON-ready): the profile in the form given, and the
@@ -341,6 +368,8 @@ class LatticeSpec:
             out["profile"] = list(self.profile)
         if self.profile is not None:
             out["resolved_profile"] = list(self.profile)
+        if self.springs is not None:
+            out["springs"] = json.loads(json.dumps(dict(self.springs)))
         return out
 
 
@@ -465,13 +494,18 @@ class Scene:
         0: all). The clamp is a boundary layer of the lattice, and the section-frame
         curvature feels it more than the centerline does: with ``frames = true`` one or two
         cells are worth leaving out. At least 5 samples per load case must remain.
-    output_error : {"linear", "cubic", "quintic", "none"}
+    output_error : {"auto", "linear", "cubic", "quintic", "none"}
         Output-error estimation beside the sample-based estimators: the law family whose
         parameters are fitted by minimising the calibration centerlines' misfit through the
         forward rod solver (:func:`rodlaw.estimators.fit_output_error`; no differentiation
-        of the data). Default ``"linear"`` (one parameter, closed-form solves: ~20 ms); a
-        cubic costs ~0.6 s on the paper scene, a quintic ~2 s. Planar scenes with dead
-        calibration loads only (otherwise it is skipped, and the metrics say why).
+        of the data). Default ``"auto"``: the odd polynomial of the degree the polynomial
+        estimator's cross-validation chose on the samples (degree 1: linear; 3 or more:
+        cubic; linear without a polynomial fit, and where the cubic fit does not converge),
+        so a nonlinear law is fitted through the shapes only where the samples show one.
+        ``"linear"`` is one parameter, closed-form solves (~20 ms); a cubic costs ~0.6 s on
+        the paper scene, a quintic ~2 s.
+        Planar scenes with dead calibration loads only (otherwise it is skipped, and the
+        metrics say why).
     output_error_field : {"auto", "none"}
         The per-cell output-error fit (:func:`rodlaw.estimators.fit_output_error_field`, one
         EI per lattice cell, penalty chosen by leave-one-load-out), a candidate of the
@@ -489,7 +523,7 @@ class Scene:
     estimators: tuple[str, ...] = None  # type: ignore[assignment]  # None: the shared default
     odd: bool = None  # type: ignore[assignment]  # None: the shared default
     clamp_cells: int = 0
-    output_error: str = "linear"
+    output_error: str = "auto"
     output_error_field: str = "auto"
     source: str = field(default="python", compare=False)
 
@@ -655,14 +689,14 @@ class Scene:
 # ----------------------------------------------------------------------------- parsing
 _TOP = ("name", "lattice", "calibration", "validation", "measurement", "estimators")
 _LATTICE = ("cells", "section", "spacing", "stiffness", "profile", "sequence", "types",
-            "resolved_profile")
+            "resolved_profile", "springs")
 #: Keys of a ``[lattice] profile`` table: ``{random = [...], seed = N}`` or ``{gradient = [a, b]}``.
 _PROFILE_TABLE = ("random", "seed", "gradient")
 _LOAD = ("force", "moment", "follower")
 _MEASUREMENT = ("noise", "seed", "frames", "stations")
 _ESTIMATORS = ("use", "odd", "clamp_cells", "output_error", "output_error_field")
 #: Law families of ``[estimators] output_error`` ("none": not run).
-OUTPUT_ERROR_FAMILIES = ("linear", "cubic", "quintic", "none")
+OUTPUT_ERROR_FAMILIES = ("auto", "linear", "cubic", "quintic", "none")
 
 
 def _lattice_values(table: Mapping[str, Any]) -> dict[str, Any]:
@@ -697,7 +731,34 @@ def _lattice_values(table: Mapping[str, Any]) -> dict[str, Any]:
         for rest in (spacing, math.sqrt(2.0) * spacing):  # edges and face diagonals
             _magnitude(k * rest, key + " x spacing", " (the tension at 100% strain)")
     return {"cells": cells, "section": section, "spacing": spacing, "stiffness": stiffness,
-            "profile": profile, "sequence": sequence, "types": types, "profile_form": form}
+            "profile": profile, "sequence": sequence, "types": types, "profile_form": form,
+            "springs": _springs_values(table.get("springs"))}
+
+
+def _springs_values(raw: Any) -> Mapping[str, Any] | None:
+    """``[lattice] springs`` checked (:func:`rodlaw.lattice.spring_law_from_spec`) and stored
+    as the law's ``to_dict()``; None (linear) when absent or linear."""
+    if raw is None:
+        return None
+    from rodlaw.lattice import spring_law_from_spec
+
+    if not isinstance(raw, Mapping):
+        raise SceneError(f"[lattice] springs must be a table ({{law = \"cubic\", beta = B}}, or "
+                         f"a law per family), got {raw!r}")
+    if raw.get("law") == "family":  # a stored to_dict(): rebuilt as given
+        from rodlaw.lattice import spring_law_from_dict
+
+        try:
+            law = spring_law_from_dict(dict(raw))
+        except (ValueError, TypeError, KeyError) as exc:
+            raise SceneError(f"[lattice] springs: {exc}") from None
+    else:
+        try:
+            law = spring_law_from_spec(dict(raw), name="[lattice] springs")
+        except ValueError as exc:
+            raise SceneError(str(exc)) from None
+    spec = law.to_dict()
+    return None if spec == {"law": "linear"} else MappingProxyType(spec)
 
 
 def _factors(value: Any, where: str, *, count: int | None = None, what: str = "") -> list[float]:
@@ -885,7 +946,7 @@ def _parse_scene(data: Mapping[str, Any], *, name: str | None, source: str,
                  validation=validation, measurement=measurement,
                  estimators=tuple(use) if use is not None else None,
                  odd=est.get("odd"), clamp_cells=est.get("clamp_cells", 0),
-                 output_error=est.get("output_error", "linear"),
+                 output_error=est.get("output_error", "auto"),
                  output_error_field=est.get("output_error_field", "auto"),
                  source=source)
 

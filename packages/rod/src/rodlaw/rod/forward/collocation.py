@@ -33,6 +33,7 @@ from __future__ import annotations
 import logging
 import math
 import warnings
+from collections.abc import Callable
 from functools import lru_cache
 from typing import Any
 
@@ -267,14 +268,19 @@ class _System:
 
 
 def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
-                  far: float = math.inf) -> tuple[np.ndarray, int]:
+                  far: float = math.inf,
+                  at_limit: Callable[[float, np.ndarray], CollocationError | None] | None = None
+                  ) -> tuple[np.ndarray, int]:
     """Newton at full load from the guess; continuation in the load factor from the straight
     rod if that fails, or if its root lies farther than ``far`` (rad) from the guess (a poor
     guess can lead Newton to an equilibrium that winds loops the load path never reaches;
     the direct root is kept if the continuation fails), or if a section of its root is past
     a maximum of its law (negative stiffness: a falling branch the load path from the
     straight rod reaches only through the law's limit moment, where the continuation stalls
-    and the solve reports :class:`MomentLimitError`)."""
+    and the solve reports :class:`MomentLimitError`). ``at_limit(lam, state)``: after
+    :data:`_LIMIT_CHECK_AFTER` step cuts in a row, the error to raise at once if the last
+    converged state is at the law's limit (the steps would only shrink to the floor there).
+    """
     theta1, its, ok = sys_.newton(theta, 1.0, tol)
     total = its
     ok = ok and not _past_a_maximum(sys_, theta1)
@@ -286,8 +292,14 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
     lam, steps = 0.0, 0
     step = min(0.25, _STEP_ROTATION / max(float(np.max(np.abs(theta))), 1e-300))
     current, slope = np.zeros_like(theta), np.zeros_like(theta)
+    cuts, probed = 0, False
     while lam < 1.0:
         steps += 1
+        if at_limit is not None and not probed and not ok and cuts >= _LIMIT_CHECK_AFTER:
+            probed = True  # once: another stall cuts on to the floor
+            found = at_limit(lam, current)
+            if found is not None:
+                raise found
         if steps > max_steps or step < 1e-5:
             if ok:
                 log.debug("collocation: load path failed at %.4g; the direct root is kept", lam)
@@ -302,15 +314,48 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
             raise exc
         target = min(1.0, lam + step)
         predicted = current + (target - lam) * slope
-        cand, its, conv = sys_.newton(predicted, target, tol)
+        cand, its, conv = sys_.newton(predicted, target, tol, maxiter=_STEP_MAXITER)
         total += its
         if conv and float(np.max(np.abs(cand - predicted))) <= _CORRECTOR:
             slope = (cand - current) / (target - lam)
             lam, current = target, cand
             step *= 1.6
+            cuts = 0
         else:
             step *= 0.5
+            cuts += 1
     return current, total
+
+
+#: Newton iterations of one continuation step: from the secant predictor a step converges
+#: in a few; one that needs more is cut (a step near a limit point would otherwise spend the
+#: full iteration budget, with line searches, on every cut).
+_STEP_MAXITER = 12
+
+#: Step cuts in a row after which the continuation asks whether it stalls at the law's
+#: limit moment (:func:`_continuation`'s ``at_limit``).
+_LIMIT_CHECK_AFTER = 3
+
+
+def _limit_probe(sys_: _System, k0: float
+                 ) -> Callable[[float, np.ndarray], CollocationError | None]:
+    """``at_limit`` of :func:`_continuation`: the :class:`MomentLimitError` of a state at the
+    law's limit (:func:`_moment_limit`), else None."""
+    def probe(lam: float, state: np.ndarray) -> CollocationError | None:
+        exc = CollocationError("the continuation stalls")
+        exc.load_factor = lam
+        exc.state = state  # type: ignore[attr-defined]
+        found = _moment_limit(sys_, exc, k0)
+        if found is not None and found.pure:  # exact: the factor at which the limit is met
+            lam_star = abs(found.limit_moment / found.demanded_moment)
+            found = MomentLimitError(
+                _limit_message(found.limit_moment, found.demanded_moment, lam_star, found.s,
+                               True), limit_moment=found.limit_moment,
+                demanded_moment=found.demanded_moment, load_factor=lam_star, s=found.s,
+                pure=True)
+        return found
+
+    return probe
 
 
 #: Doublings of the curvature range searched for the law's limit (from 4 times the
@@ -509,7 +554,10 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
         try:
             with probing():  # Newton iterates may stray; the law is checked on the result
                 theta, its = _continuation(sys_, theta, tol, max_steps,
-                                           far=1.0 if prev is None else math.inf)
+                                           far=1.0 if prev is None else math.inf,
+                                           at_limit=_limit_probe(sys_, k0))
+        except MomentLimitError:
+            raise
         except CollocationError as exc:
             limit = _moment_limit(sys_, exc, k0)
             if limit is None:
@@ -815,7 +863,10 @@ def _solve_field(law: Any, L: float, f: np.ndarray, mz: float, follower: bool, t
         try:
             with probing():
                 theta, its = _continuation(sys_, theta, tol, max_steps,
-                                           far=1.0 if prev is None else math.inf)
+                                           far=1.0 if prev is None else math.inf,
+                                           at_limit=_limit_probe(sys_, float(lo)))
+        except MomentLimitError:
+            raise
         except CollocationError as exc:
             limit = _moment_limit(sys_, exc, float(lo))
             if limit is None:
