@@ -811,7 +811,7 @@ class BasisEstimator(RegressorMixin, BaseEstimator):
         evaluate = self.model_.column_law()
         label = name or f"{type(self).__name__}({self._label()})"
         law = FittedLaw(evaluate, self.domain_, name=label, strict=strict, warn=warn)
-        if not law.monotone:
+        if not law.monotone and not law.kink_beyond:  # a kink beyond the data is kept
             at = law.not_monotone_at
             warnings.warn(
                 f"{label} is not monotone on its fitted range (stiffness <= 0 near kappa = "

@@ -250,6 +250,35 @@ def _solve_lattice(lattice: Any, load: LoadSpec, what: str) -> Any:
     return eq
 
 
+def _solve_validation_lattice(lattice: Any, load: LoadSpec, what: str) -> Any:
+    """A validation load's lattice: load-controlled Newton, else the arc-length method; an
+    arc-length path that stops at a limit point below the full load is returned unconverged
+    (the load lies beyond the lattice's limit load: :func:`_lattice_limit`, reported as
+    ``validation[i].beyond_limit``, not as a failure)."""
+    from rodlaw.lattice import solve_static
+
+    eq = solve_static(lattice, load.tip_load(), raise_on_failure=False)
+    if eq.converged:
+        return eq
+    arc = solve_static(lattice, load.tip_load(), method="arc-length", raise_on_failure=False)
+    if arc.converged or _lattice_limit(arc) is not None:
+        return arc
+    return _solve_lattice(lattice, load, what)  # raises, with Newton's reason
+
+
+def _lattice_limit(eq: Any) -> dict[str, Any] | None:
+    """The lattice's limit load where its arc-length path turned back before the full load
+    (None: converged, or failed otherwise): the limit points passed (load factors), the
+    largest load factor reached and the tip wrench there."""
+    points = [float(v) for v in (eq.info.get("limit_points") or [])]
+    if eq.converged or not points:
+        return None
+    top = float(eq.info.get("max_load_factor", max(points)))
+    return {"limit_load_factors": points, "max_load_factor": top,
+            "note": f"the lattice's load path turns back at {top:.4g} of this load (a limit "
+                    "point): no equilibrium under the full load"}
+
+
 def _centerline_stretch(eq: Any) -> float:
     """``arc length / L - 1`` of the lattice's centerline (the polyline of the layer means)."""
     value = getattr(eq, "centerline_stretch", None)  # rodlaw.lattice's own, where it has one
@@ -1365,7 +1394,7 @@ def _against_curve(law: Any, fitted: Sequence[float], curve: Mapping[str, Any],
     from rodlaw.rod import is_field_law, limit_moment
 
     lo, hi = float(fitted[0]), float(fitted[1])
-    lm = limit_moment(law, (lo, hi))
+    lm = limit_moment(law, _kink_range(law, lo, hi))
     out: dict[str, Any] = {"limit_moment": None, "limit_curvature": None,
                            "law_error_vs_curve": None}
     if lm is not None and lm.positive is not None:
@@ -1389,6 +1418,18 @@ def _against_curve(law: Any, fitted: Sequence[float], curve: Mapping[str, Any],
     out["law_error_vs_curve"] = (float(np.sqrt(np.mean((pred - m) ** 2))) / span
                                  if span > 0 else None)
     return out
+
+
+def _kink_range(law: Any, lo: float, hi: float) -> tuple[float, float]:
+    """The curvature range where a law's limit moment is looked for: its fitted range, widened
+    to where a kink just beyond the data continues it (``natural`` of
+    :class:`rodlaw.estimators.law.FittedLaw`; a law along s: the widest of its sections')."""
+    parts = [law, *getattr(law, "laws", ())]
+    base = getattr(law, "base", None)
+    if base is not None:
+        parts.append(base)
+    ranges = [tuple(p.natural) for p in parts if hasattr(p, "natural")]
+    return (min([lo, *(r[0] for r in ranges)]), max([hi, *(r[1] for r in ranges)]))
 
 
 def _stiffness_matrix(cal: Calibration) -> dict[str, Any] | None:
@@ -1675,7 +1716,8 @@ def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
     cal = fits.calibration
     say(f"[4/6] validating on {len(scene.validation)} load(s): lattice and rod predictions")
     with timer("lattice"):
-        val_eqs = tuple(_solve_lattice(cal.lattice, ld, _describe_load("validation", i, ld))
+        val_eqs = tuple(_solve_validation_lattice(cal.lattice, ld,
+                                                  _describe_load("validation", i, ld))
                         for i, ld in enumerate(scene.validation))
     centerlines = tuple(veq.centerline() for veq in val_eqs)
     names = fits.names
@@ -1765,6 +1807,11 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
     ei_h = cal.reference["EI_interior"]
     load_keys = {"force": list(ld.force), "moment": list(ld.moment), "follower": ld.follower}
     entry: dict[str, Any] = {**load_keys, "lattice": _lattice_summary(veq)}
+    limit = _lattice_limit(veq)
+    entry["beyond_limit"] = None
+    if limit is not None:  # no lattice equilibrium: each law must say so too
+        _validate_beyond_limit(i, ld, sc[0], fits, rods, acc, entry, load_keys, limit)
+        return
     why = _reference_failure(veq)
     entry["failed"] = why
     if why is not None:  # nothing to compare with: no prediction, no error reported
@@ -1815,6 +1862,61 @@ def _validate_load(i: int, ld: LoadSpec, veq: Any, sc: tuple[np.ndarray, np.ndar
         acc.rows[name].append(row)
     acc.uniform.append(_baselines(i, ld, s, c, cal, gj_ratio, entry, acc.failures))
     acc.baselines.append(entry)
+
+
+def _validate_beyond_limit(i: int, ld: LoadSpec, s: np.ndarray, fits: Fits,
+                           rods: dict[str, Any], acc: _Accumulator, entry: dict[str, Any],
+                           load_keys: dict[str, Any], limit: dict[str, Any]) -> None:
+    """Validation load ``i`` lies beyond the lattice's limit load: each law agrees when its
+    rod reports that the load asks more moment than the law carries
+    (:class:`rodlaw.rod.MomentLimitError`); a law that predicts an equilibrium, or fails
+    otherwise, disagrees (its own failure, which excludes it from the selection). No
+    centerline error exists on either side; the uniform (linear) laws are not compared."""
+    why = "beyond the lattice's limit load (no equilibrium to compare with)"
+    entry.update({"failed": None, "model": None,
+                  "best_uniform": {"EI": None, "evaluations": 0, **_none_errors(why)},
+                  "homogenized": {"EI": float(fits.calibration.reference["EI_interior"]),
+                                  **_none_errors(why)}})
+    agree: list[str] = []
+    for name in fits.names:
+        row, ok = _beyond_limit_row(rods[name], ld, s, bool(fits.checks[name]["excluded"]))
+        row = {**load_keys, **row}
+        if ok:
+            agree.append(name)
+        else:
+            acc.own_failures[name].append(f"validation load {i + 1}: {row['failed']}")
+        acc.predictions[name].append(None)
+        acc.rows[name].append(row)
+    entry["beyond_limit"] = {"lattice": limit, "agree": agree}
+    log.info("validation load %d is beyond the lattice's limit load; the laws that say so "
+             "too: %s", i + 1, ", ".join(agree) or "none")
+    acc.uniform.append(None)
+    acc.baselines.append(entry)
+
+
+def _beyond_limit_row(rod: Any, ld: LoadSpec, s: np.ndarray, bounded: bool
+                      ) -> tuple[dict[str, Any], bool]:
+    """One law's row for a load beyond the lattice's limit, and whether it agrees (its rod
+    reports the law's limit moment exceeded)."""
+    from rodlaw.rod import MomentLimitError
+
+    base = {"converged": False, "centerline_rms_error": None, "centerline_max_error": None,
+            "tip_error": None}
+    try:
+        sol = _predict(rod, ld, s, bounded)
+    except MomentLimitError as exc:
+        return {**base, "beyond_limit": True, "failed": None,
+                "limit_moment": exc.limit_moment, "demanded_moment": exc.demanded_moment,
+                "load_factor": exc.load_factor,
+                "error": f"beyond the law's limit, as the lattice: {_short_error(str(exc))}"
+                }, True
+    except (RuntimeError, ValueError, ArithmeticError) as exc:
+        why = (f"the lattice has no equilibrium (beyond its limit load) and the rod failed "
+               f"otherwise, without reaching the law's limit moment: {_short_error(str(exc))}")
+        return {**base, "beyond_limit": False, "failed": why, "error": why}, False
+    why = ("the rod predicts an equilibrium (its law carries this load) where the lattice has "
+           f"none (beyond its limit load){'' if sol.stable is not False else ', unstable'}")
+    return {**base, "beyond_limit": False, "failed": why, "error": why}, False
 
 
 def _rotation_vector(r: np.ndarray) -> np.ndarray:
@@ -1881,6 +1983,12 @@ def _validate_output_law(law: Any, label: str, scene: Scene,
     for i, (ld, (s, c), base) in enumerate(zip(scene.validation, centerlines, acc.baselines,
                                                 strict=True)):
         row: dict[str, Any] = {"force": list(ld.force), "moment": list(ld.moment)}
+        if base.get("beyond_limit"):  # no lattice equilibrium: the law must say so too
+            row.update(_beyond_limit_row(Rod(length=length, bending=(law, law)), ld, s,
+                                         False)[0])  # a row that disagrees excludes it
+            sols.append(None)
+            rows.append(row)
+            continue
         if base["failed"] is not None:
             sols.append(None)
             row.update({"converged": False, "failed": "the validation failed: "

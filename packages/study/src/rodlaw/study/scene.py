@@ -164,7 +164,7 @@ def builtin_scenes() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-BUILTIN_SCENES: tuple[str, ...] = ("paper", "rect3d", "sequence")
+BUILTIN_SCENES: tuple[str, ...] = ("kink", "paper", "rect3d", "sequence", "stiffening")
 
 
 # ----------------------------------------------------------------------------- value checks
