@@ -23,6 +23,7 @@ import sys
 import threading
 import time
 import traceback
+import warnings
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -90,13 +91,22 @@ def tabulate(est: Any, lo: float, hi: float) -> TabulatedFit:
     """Tabulate a fitted one-column estimator on ``[lo, hi]`` (include the chart's margins)."""
     k = np.linspace(lo, hi, _GRID)
     q = np.asarray(est.predict(k), dtype=float)
+    d = np.ravel(np.asarray(est.domain_, dtype=float))
+    outside = (k < d[0]) | (k > d[1])
+    if outside.any() and callable(getattr(est, "to_law", None)):  # as the rod continues it
+        with warnings.catch_warnings():  # (a kink just beyond the data is kept by the law)
+            warnings.simplefilter("ignore")
+            try:
+                law = est.to_law(warn=False)
+                q = np.where(outside, np.asarray(law.moment(k), dtype=float), q)
+            except (ValueError, TypeError, RuntimeError):
+                pass
     lower = upper = None
     if callable(getattr(est, "predict_band", None)):
         try:
             lower, upper = (np.asarray(b, dtype=float) for b in est.predict_band(k, level=0.95))
         except ValueError:
             lower = upper = None
-    d = np.ravel(np.asarray(est.domain_, dtype=float))
     return TabulatedFit(k, q, lower, upper, (float(d[0]), float(d[1])),
                         str(getattr(est, "selection_", "")))
 
@@ -383,10 +393,18 @@ def law_job(cal: Any, estimators: dict[str, Any], tmp: Path) -> tuple[str, dict[
     lo, hi = min(ks.min(), doms[:, 0].min()), max(ks.max(), doms[:, 1].max())
     pad = 0.5 * max(hi - lo, 1e-12)  # the chart extends 0.15 of the width on each side
     tables = {name: tabulate(est, lo - pad, hi + pad) for name, est in ests.items()}
-    return ("law", {
+    job: dict[str, Any] = {
         "samples": samples, "estimators": tables, "path": str((tmp / "law.png").resolve()),
         "title": f"{cal.scene.name}: bending law about {axis_name}, estimated from "
-                 f"{len(samples)} calibration shape(s)"})
+                 f"{len(samples)} calibration shape(s)"}
+    curve = cal.reference.get("section_law_curve") or {}
+    if len(curve.get("kappa") or []) >= 2:  # a nonlinear lattice: its own section law
+        job["reference_curve"] = (np.asarray(curve["kappa"], dtype=float),
+                                  np.asarray(curve["moment"], dtype=float))
+        job["reference_label"] = ("lattice's interior section law" + (
+            f" (limit moment {curve['limit_moment']:.4g})" if curve.get("limit_moment")
+            else ""))
+    return ("law", job)
 
 
 def centerline_jobs(study: Any, tmp: Path, skip: Collection[int] = ()

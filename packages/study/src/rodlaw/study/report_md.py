@@ -165,8 +165,8 @@ def render_report(metrics: dict[str, Any], *, rendered: bool = True) -> str:
         Markdown text referring to the figures by their file names.
     """
     lines = [f"# rodlaw study: {metrics['scene']['name']}", ""]
-    for section in (_summary_section, _scene_section, _law_section, _axes_section,
-                    _profile_section, _validation_section,
+    for section in (_summary_section, _scene_section, _law_section, _nonlinear_section,
+                    _axes_section, _profile_section, _validation_section,
                     _output_error_section, _ground_truth_section, _closing_section):
         lines += section(metrics, rendered)
     return "\n".join(lines)
@@ -267,8 +267,9 @@ def _law_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
         ["EI_tip_rotation = M L / theta", f"{ref['EI_tip_rotation']:.6g}"]])
     lines += ["", "## The estimated law", "", "![law](law.png)", "",
               "Samples of each calibration shape, each estimator's law with its confidence "
-              "band (dashed: the linear extension beyond the fitted range), and below, the "
-              "deviation from a straight line through the samples.", ""]
+              "band (dashed: its extension beyond the fitted range, linear or through a kink "
+              "just beyond it), and below, the deviation from a straight line through the "
+              "samples.", ""]
     along_s = [name for name, e in ests.items() if "identifiability" in e]
     if along_s:  # no single curve q(kappa): the EI(s) chart shows them
         lines += [f"Laws that vary along s ({', '.join(along_s)}) are not drawn in this chart "
@@ -290,6 +291,37 @@ def _law_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
     lines += ["## Selection", "", *_selection_table(sel, len(metrics.get("calibration", [])))]
 
     return lines
+
+
+def _nonlinear_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
+    """A nonlinear lattice: its own section law (traced by tip moments) and each law against
+    it (the limit moment, the RMS error over the fitted range)."""
+    curve = (metrics.get("reference") or {}).get("section_law_curve")
+    if not curve:
+        return []
+    k = curve.get("kappa") or []
+    q = curve.get("moment") or []
+    lim = curve.get("limit_moment")
+    lines = ["## The lattice's own nonlinear law", "",
+             f"The interior section law traced by pure tip moments "
+             f"({len(k)} points up to curvature {max(k, default=0.0):.4g} and moment "
+             f"{max(q, default=0.0):.4g}; the black line of the law chart): "
+             + (f"a limit point at moment **{lim:.6g}** (curvature "
+                f"{curve.get('limit_curvature', float('nan')):.4g}); past it the lattice "
+                "localizes, and no load beyond it has an equilibrium."
+                if lim is not None else "no limit point up to the largest load's moment.")
+             + (f" {_cell(curve['note'])}" if curve.get("note", "").startswith("the trace")
+                else ""), ""]
+    rows = []
+    for name, e in metrics["estimators"].items():
+        lm = e.get("limit_moment")
+        rel = (f" ({100 * (lm / lim - 1):+.2f}%)" if lm is not None and lim else "")
+        err = e.get("law_error_vs_curve")
+        rows.append([name, f"{100 * err:.3f}%" if err is not None else "",
+                     (f"{lm:.6g}{rel}" if lm is not None else "none in range")])
+    lines += _table(["law", "RMS error vs the section law / moment range",
+                     "limit moment (vs the lattice's)"], rows)
+    return [*lines, ""]
 
 
 def _axes_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
@@ -501,6 +533,20 @@ def _validation_load(metrics: dict[str, Any], rendered: bool, i: int,
             lines += [f"![lattice, validation load {i + 1}]"
                       f"(lattice-validation-{i + 1}.png)", ""]
         return lines
+    beyond = base.get("beyond_limit")
+    if beyond:
+        agree = beyond.get("agree") or []
+        lines += [f"**Beyond the lattice's limit load**: {_cell(beyond['lattice']['note'])}. "
+                  "A law agrees when its rod reports that the load asks more moment than the "
+                  "law can carry; one that predicts an equilibrium (or fails otherwise) "
+                  "disagrees and is excluded from the selection. Agree: "
+                  + (", ".join(agree) or "none") + ".", ""]
+        rows = [[name, "yes" if r.get("beyond_limit") else "no",
+                 _g(r.get("limit_moment")), _g(r.get("demanded_moment")),
+                 _cell(r.get("error") or "")]
+                for name, e in ests.items() for r in [e["validation"][i]]]
+        return lines + _table(["law", "agrees", "law's limit moment", "demanded",
+                               "what the rod said"], rows) + [""]
     if any(e["validation"][i].get("converged", True) for e in ests.values()) or \
             bu["centerline_rms_error"] is not None:
         lines += [f"![centerline {i + 1}](centerline-{i + 1}.png)", ""]

@@ -382,8 +382,28 @@ def _limits(y: np.ndarray, pad: float = 0.06) -> tuple[float, float]:
     return lo - pad * span, hi + pad * span
 
 
+def _reference_curve(panels: Any, extent: list[list[np.ndarray]], curve: Any, label: str,
+                     lo: float) -> Any:
+    """Draw a traced reference law on each panel (and its odd mirror where the chart shows
+    negative curvatures); returns the legend handle."""
+    k, q = (np.asarray(v, dtype=float).ravel() for v in curve)
+    if k.shape != q.shape or k.size < 2 or not (np.all(np.isfinite(k))
+                                                 and np.all(np.isfinite(q))):
+        raise ValueError("reference_curve must be two finite arrays of the same length >= 2")
+    if lo < 0 and k.min() >= 0:  # an odd law: its mirror image too
+        k, q = np.concatenate([-k[::-1], k]), np.concatenate([-q[::-1], q])
+    h = None
+    for p, (a, off) in enumerate(panels):
+        y = q - off(k)
+        h = a.plot(k, y, color=_TRUTH_COLOUR, lw=1.1, marker=".", ms=3, zorder=5,
+                   gid="reference-curve", label=label)[0]
+        extent[p].append(y)
+    return h
+
+
 def law_chart(samples: Any, estimators: Any = None, *, true_law: Any = None, band: bool = True,
               level: float = 0.95, extend: float = 0.15, deviation: bool = True,
+              reference_curve: Any = None, reference_label: str = "reference",
               path: str | os.PathLike[str] | None = None, title: str | None = None,
               xlabel: str = r"curvature $\kappa$ (1/length)",
               ylabel: str = r"moment $q$ (force$\cdot$length)",
@@ -412,6 +432,11 @@ def law_chart(samples: Any, estimators: Any = None, *, true_law: Any = None, ban
         "Estimator", lower case.
     true_law : Law or callable, optional
         The true law (``moment(kappa)`` or a callable kappa -> moment).
+    reference_curve : (kappa, moment) pair of arrays of shape (n,), optional
+        A reference traced at points (e.g. a lattice's own section law, ``gid``
+        "reference-curve"), drawn as a black line with dots over its own range (and its
+        mirror image for kappa < 0 where the chart extends there), labelled
+        ``reference_label``; not used as the deviation panel's reference.
     band : bool, default True
         Shade each estimator's confidence band (estimators without one, or without residual
         degrees of freedom, are drawn without and logged).
@@ -522,9 +547,11 @@ def law_chart(samples: Any, estimators: Any = None, *, true_law: Any = None, ban
                        gid="true-law", label="true law")[0]
             extent[p].append(qt - off(kk))
         handles.append(h)
+    if reference_curve is not None:
+        handles.append(_reference_curve(panels, extent, reference_curve, reference_label, lo))
     if any_ext:
         handles.append(Line2D([], [], color="0.45", lw=1.4, ls="--",
-                              label="linear extension beyond the fitted range"))
+                              label="extension beyond the fitted range"))
     if any_band:
         handles.append(Patch(color="0.45", alpha=0.25, lw=0,
                              label=f"{100 * level:g}% confidence band"))
