@@ -174,7 +174,7 @@ def test_missing_loads_and_3d_calibration_without_frames(tmp_path: Path) -> None
 
 
 def test_unknown_name_missing_file_and_bad_toml(tmp_path: Path) -> None:
-    with pytest.raises(SceneError, match="built-in scenes: .*paper"):
+    with pytest.raises(SceneError, match=r"built-in scenes: .*paper"):
         load_scene("papr")
     with pytest.raises(SceneError, match="does not exist"):
         load_scene(tmp_path / "nope.toml")

@@ -326,10 +326,12 @@ class LatticeSpec:
     def spring_law(self) -> Any:
         """The springs' law (:mod:`rodlaw.lattice` SpringLaw or FamilySprings; linear by
         default)."""
-        from rodlaw.lattice import LinearSpring, spring_law_from_spec
+        from rodlaw.lattice import LinearSpring
+        from rodlaw.lattice.springs import spring_law_from_dict
 
-        return LinearSpring() if self.springs is None else spring_law_from_spec(
-            self.springs, name="[lattice] springs")
+        # stored as the law's to_dict() (checked on construction)
+        return LinearSpring() if self.springs is None else spring_law_from_dict(
+            json.loads(json.dumps(dict(self.springs))))
 
     @property
     def nonlinear(self) -> bool:
@@ -746,7 +748,7 @@ def _springs_values(raw: Any) -> Mapping[str, Any] | None:
         raise SceneError(f"[lattice] springs must be a table ({{law = \"cubic\", beta = B}}, or "
                          f"a law per family), got {raw!r}")
     if raw.get("law") == "family":  # a stored to_dict(): rebuilt as given
-        from rodlaw.lattice import spring_law_from_dict
+        from rodlaw.lattice.springs import spring_law_from_dict
 
         try:
             law = spring_law_from_dict(dict(raw))
