@@ -19,7 +19,8 @@ from rodlaw.bench import BENCHES, default_baseline
 from rodlaw.bench.core import COLUMNS, read_csv
 from rodlaw.study.cli import main
 
-FAMILIES = ("lattice", "scaling", "peers", "rod", "inverse", "estimators", "study", "stability")
+FAMILIES = ("lattice", "scaling", "peers", "rod", "inverse", "estimators", "study", "stability",
+            "nonlinear")
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +36,8 @@ def test_exit_code_and_files(quick: dict[str, Any]) -> None:
     assert quick["code"] == 0, quick["doc"].get("comparison")
     assert (out / "bench.csv").is_file() and (out / "summary.md").is_file()
     names = {Path(p).name for p in quick["doc"]["charts"]}
-    for fam in ("lattice", "scaling", "rod", "inverse", "estimators", "study", "stability"):
+    for fam in ("lattice", "scaling", "rod", "inverse", "estimators", "study", "stability",
+                "nonlinear"):
         assert f"{fam}.png" in names
         assert (out / f"{fam}.png").stat().st_size > 10_000
     assert (out / "stability.csv").is_file()
@@ -46,8 +48,11 @@ def test_csv_rows_are_sane(quick: dict[str, Any]) -> None:
     assert (quick["out"] / "bench.csv").read_text().splitlines()[0] == ",".join(COLUMNS)
     assert {r["family"] for r in rows} >= set(FAMILIES)
     # a failed cell of the stability map is a measured outcome (a method that breaks down at
-    # some noise level), not a broken bench; every other family must not fail
-    failed = [r for r in rows if r["status"] == "failed" and r["family"] != "stability"]
+    # some noise level), not a broken bench, and so is a nonlinear row with its verdict (a law
+    # with no limit moment in reach, a rod that carries a load past the lattice's limit);
+    # every other family must not fail
+    failed = [r for r in rows if r["status"] == "failed" and r["family"] != "stability"
+              and not (r["family"] == "nonlinear" and str(r["note"]).startswith("verdict: "))]
     assert not failed, failed
     for r in rows:
         assert r["status"] in ("ok", "skipped", "failed")

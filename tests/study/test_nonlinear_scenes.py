@@ -126,6 +126,7 @@ def test_rect3d_laws_per_axis_stiffness_matrix_and_prediction(rect3d):
     (row,) = m["estimators"][sel]["validation"]
     assert row["centerline_rms_error"] <= 1e-3  # 0.1% of L
     assert row["tip_rotation_relative"] <= 0.01  # within 1% of the tip section's angle
+    assert m["validation"][0]["tip_rotation_error"] == row["tip_rotation_error"]  # selected
     # the 3-D uniform baseline scales (EI1, EI2, GJ) together, at the references' ratios
     st = m["validation"][0]["best_uniform"]["stiffnesses"]
     assert st["bend1"] / st["bend2"] == pytest.approx(

@@ -40,6 +40,11 @@ The families and what they sweep (modules of this package):
     Laws along s (the stiffness-field, typed and tensor estimators, the per-cell output-error
     fit) on a random two-type lattice: time against per-cell EI error and against validation
     error, over each method's accuracy knob (:mod:`.fields`).
+``nonlinear``
+    Nonlinear laws (every built-in family on the ``stiffening`` and ``kink`` scenes of issue
+    16): time against the law's error against the lattice's own section law and against its
+    limit moment, over each family's knob, and a stability map with verdicts (noise; a pure
+    tip moment past the kink's limit) (:mod:`.nonlinear`: ``nonlinear.png``).
 
 Two scripts measure what is not a sweep: ``python -m rodlaw.bench.startup`` (the cold start
 of ``rodlaw study``) and ``python -m rodlaw.bench.renders`` (the off-screen renders).
@@ -66,6 +71,7 @@ BENCHES: dict[str, tuple[tuple[str, str], ...]] = {
     "study": (("study", "tasks"),),
     "stability": (("stability", "tasks"), ("fields", "stability_tasks")),
     "fields": (("fields", "tasks"),),
+    "nonlinear": (("nonlinear", "tasks"),),
 }
 
 

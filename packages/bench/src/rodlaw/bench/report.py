@@ -167,6 +167,12 @@ def _charts(rows: Sequence[Mapping[str, Any]], out: Path) -> list[Path]:
                 write_field_map_csv(here, out / "stability-fields.csv")
                 paths.append(field_chart(here, out / "stability-fields.png"))
             continue
+        if fam == "nonlinear":
+            from .nonlinear import chart as nonlinear_chart
+
+            if any(not str(r.get("case") or "").startswith("map: ") for r in ok_rows(here)):
+                paths.append(nonlinear_chart(here, out / "nonlinear.png"))
+            continue
         measured = [r for r in ok_rows(here) if r.get("error") is not None]
         if not measured:
             continue
@@ -215,6 +221,10 @@ def _summary(rows: Sequence[Mapping[str, Any]], quick: bool, seconds: float,
             from .stability import field_summary_lines, summary_lines
 
             lines += summary_lines(here) + field_summary_lines(here)
+        elif fam == "nonlinear":
+            from .nonlinear import summary_lines as nonlinear_lines
+
+            lines += nonlinear_lines(here)
         else:
             table = []
             for case in dict.fromkeys(str(r.get("case") or "") for r in here):

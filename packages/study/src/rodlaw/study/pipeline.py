@@ -1919,6 +1919,17 @@ def _beyond_limit_row(rod: Any, ld: LoadSpec, s: np.ndarray, bounded: bool
     return {**base, "beyond_limit": False, "failed": why, "error": why}, False
 
 
+def _selected_tip_rotation(name: str | None, val: Validation) -> None:
+    """``validation[i].tip_rotation_error`` (rad) and ``tip_rotation_relative``: the selected
+    law's tip section against the lattice's (None where it has no prediction, or no law is
+    selected; an output-error law's rows have none)."""
+    rows = val.rows.get(name) if name is not None else None
+    for i, base in enumerate(val.baselines):
+        row = rows[i] if rows is not None else {}
+        base["tip_rotation_error"] = row.get("tip_rotation_error")
+        base["tip_rotation_relative"] = row.get("tip_rotation_relative")
+
+
 def _rotation_vector(r: np.ndarray) -> np.ndarray:
     from rodlaw.lattice import rotation_vector
 
@@ -2314,6 +2325,7 @@ def to_metrics(cal: Calibration, fits: Fits, val: Validation, truth: GroundTruth
     """The content of ``metrics.json`` (DESIGN.md schema; ``timings`` filled on writing)."""
     scene = cal.scene
     selected = select_estimator(fits, val)
+    _selected_tip_rotation(selected["estimator"], val)
     failures = list(val.failures)
     if selected["estimator"] is None:
         failures.append("every estimator was excluded from the selection (see "
