@@ -65,9 +65,11 @@ def test_stiffening_lattice_stiffens_by_a_fifth_over_the_calibrated_range(stiffe
 
 def test_stiffening_laws_follow_the_lattice_and_the_selection_predicts(stiffening):
     m = stiffening.metrics
-    # the laws that meet 0.5% of the moment range (sinusoidal and ridge do not: README)
-    for name in ("polynomial", "spline", "tensor", "stiffness-field"):
-        assert m["estimators"][name]["law_error_vs_curve"] <= 5e-3, name
+    # every family within 0.5% of the moment range (the clamp's layer left out: with it,
+    # sinusoidal and ridge read the stiffer clamp as stiffening, 2.2% and 1.1%)
+    assert m["scene"]["estimators"]["clamp_cells"] == 2
+    for name, e in m["estimators"].items():
+        assert e["law_error_vs_curve"] <= 5e-3, name
     assert m["estimators"]["polynomial"]["chosen"].startswith("degree=3")  # nonlinear kept
     assert m["output_error"]["family"] == "cubic"  # auto: the polynomial's degree
     inside, beyond = (r["centerline_rms_error"] for r in _selected_rows(m))

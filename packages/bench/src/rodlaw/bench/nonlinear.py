@@ -154,6 +154,9 @@ class NonlinearProblem:
     margin : int
         The curve's interior margin (cells left out at each end).
     length, spacing : float
+    clamp_cells : int
+        The scene's ``[estimators] clamp_cells``: samples within that many cells of the clamp
+        (its boundary layer) are left out of the fits, as the study does.
     """
 
     scene: str
@@ -167,6 +170,7 @@ class NonlinearProblem:
     margin: int
     length: float
     spacing: float
+    clamp_cells: int = 0
 
 
 def _scene(name: str, cells: int | None) -> Any:
@@ -223,7 +227,8 @@ def problem(scene: str, cells: int | None = None) -> NonlinearProblem:
         scene=scene, cells=int(sc.lattice.cells), s=s, calibration=tuple(arrays), loads=loads,
         curve_kappa=k, curve_moment=m, limit_moment=None if limit is None else float(limit),
         margin=int(curve.get("margin") or max(2, sc.lattice.cells // 5)),
-        length=float(cal.length), spacing=float(sc.lattice.spacing))
+        length=float(cal.length), spacing=float(sc.lattice.spacing),
+        clamp_cells=int(sc.clamp_cells))
 
 
 def measured_shapes(p: NonlinearProblem, noise: float, seed: int = 0
@@ -320,8 +325,10 @@ def estimate(method: str, p: NonlinearProblem, shapes: Sequence[NDArray[np.float
     from rodlaw.rod import invert_shape
     from rodlaw.study.pipeline import INVERSE_METHOD
 
-    samples = [invert_shape(pts, force=f, moment=m, s=p.s, method=INVERSE_METHOD,
-                            noise=noise * p.spacing if noise > 0 else None).planar
+    samples = [_clamp_trimmed(invert_shape(pts, force=f, moment=m, s=p.s,
+                                           method=INVERSE_METHOD,
+                                           noise=noise * p.spacing if noise > 0 else None
+                                           ).planar, p.clamp_cells * p.spacing)
                for pts, (f, m) in zip(shapes, p.loads, strict=True)]
     rep = fit_named(method, samples, odd=True, **_options(method, knob or "", value, p))
     info = rep.info()
@@ -332,6 +339,16 @@ def estimate(method: str, p: NonlinearProblem, shapes: Sequence[NDArray[np.float
                              stiffness_at_zero=float(info["stiffness_at_zero"]),
                              excluded=tuple(excluded),
                              chosen=str(info["chosen"]).split(" by ")[0][:160])
+
+
+def _clamp_trimmed(samples: Any, s_min: float) -> Any:
+    """The samples at ``s >= s_min`` (the clamp's boundary layer left out, as the study's
+    ``clamp_cells`` does)."""
+    if s_min <= 0:
+        return samples
+    keep = np.asarray(samples.s, dtype=float) >= s_min - 1e-9 * max(s_min, 1.0)
+    return dataclasses.replace(samples, **{k: np.asarray(getattr(samples, k))[keep]
+                                           for k in ("s", "kappa", "moment", "weight")})
 
 
 def kink_range(law: Any, lo: float, hi: float) -> tuple[float, float]:
