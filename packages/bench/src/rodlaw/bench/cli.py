@@ -74,16 +74,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """
     parser.add_argument("names", nargs="*", default=["all"], metavar="BENCH",
                         help=f"what to run: {', '.join(_names())} (default all)")
-    parser.add_argument("--out", metavar="DIR", default="bench-out",
-                        help="output folder (default bench-out)")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="output folder (default bench-out; library: rodlaw-out/<name>)")
     parser.add_argument("--quick", action="store_true",
                         help="the short sweeps (under a minute for all; what the tests run)")
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
                         help="a dask.distributed scheduler address, e.g. tcp://10.0.0.5:8786 "
                              "(default: run on this machine)")
-    parser.add_argument("--workers", type=_int_at_least("--workers", 1), default=1,
+    parser.add_argument("--workers", type=_int_at_least("--workers", 1), default=None,
                         help="local worker processes without --scheduler (default 1: timings "
-                             "do not compete for the cores)")
+                             "do not compete for the cores; library: one per core)")
     parser.add_argument("--blas-threads", type=_int_at_least("--blas-threads", 0), default=1,
                         help="BLAS threads per task (default 1: reproducible timings on a "
                              "shared machine; 0: as the environment sets them)")
@@ -92,6 +92,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "shipped with rodlaw-bench; 'none' to skip)")
     parser.add_argument("--check", action="store_true",
                         help="exit with code 3 if an accuracy is worse than the baseline's")
+    parser.add_argument("--force", action="store_true",
+                        help="library: recompute the sequences already finished")
 
 
 def _baseline(args: argparse.Namespace) -> Path | None:
@@ -137,6 +139,12 @@ def run(args: argparse.Namespace) -> tuple[int, dict[str, Any], list[str]]:
     """
     from . import run_bench
 
+    if args.names[:1] == ["library"]:  # rodlaw bench library LIB.toml: rodlaw.bench.library
+        from .library import run_command
+
+        return run_command(args)
+    args.out = "bench-out" if args.out is None else args.out
+    args.workers = 1 if args.workers is None else args.workers
     names = _names()
     bad = [n for n in args.names if n not in names]
     if bad:

@@ -811,18 +811,23 @@ _BENCH_MISSING = ("rodlaw bench needs the rodlaw-bench package: pip install rodl
                   "(in the rodlaw repository: uv pip install -e packages/bench)")
 
 
-def _bench_command() -> Any:
-    """The ``bench`` command module registered by rodlaw-bench, or None if it is not installed."""
+def _bench_command(name: str = "bench") -> Any:
+    """The command module ``name`` (``bench``, ``library``) registered by rodlaw-bench, or None
+    if it is not installed."""
     from importlib.metadata import entry_points
 
-    for ep in entry_points(group=_COMMANDS_GROUP, name="bench"):
+    for ep in entry_points(group=_COMMANDS_GROUP, name=name):
         try:
             return ep.load()
         except ImportError as exc:  # installed but broken: as if missing, with the cause
             log.debug("entry point %s = %s does not load: %s", ep.name, ep.value, exc)
-            raise BadInput(f"{_BENCH_MISSING}; the installed one does not import ({exc})",
+            raise BadInput(f"{_missing(name)}; the installed one does not import ({exc})",
                            "COMMAND") from None
     return None
+
+
+def _missing(name: str) -> str:
+    return _BENCH_MISSING.replace("rodlaw bench needs", f"rodlaw {name} needs")
 
 
 class _BenchParser(_Parser):
@@ -833,12 +838,13 @@ class _BenchParser(_Parser):
     """
 
     _command: Any = None
+    _entry = "bench"  # the entry point's name (``library``: rodlaw library)
 
     def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
         if self._command is None:
-            command = _bench_command()
+            command = _bench_command(self._entry)
             if command is None:
-                raise BadInput(_BENCH_MISSING, "COMMAND")
+                raise BadInput(_missing(self._entry), "COMMAND")
             command.add_arguments(self)
             self.description = command.DESCRIPTION
             self.set_defaults(run=_run_bench, bench_command=command)
@@ -846,12 +852,22 @@ class _BenchParser(_Parser):
         return super().parse_known_args(args, namespace)
 
 
+class _LibraryParser(_BenchParser):
+    """The ``library`` sub-parser: rodlaw-bench's ``library`` command (sequence libraries on
+    Dask), looked up when first used."""
+
+    _entry = "library"
+
+
 def _add_bench(sub: argparse._SubParsersAction) -> None:
     saved = sub._parser_class  # type: ignore[attr-defined]
-    sub._parser_class = _BenchParser  # type: ignore[attr-defined]
     try:
+        sub._parser_class = _BenchParser  # type: ignore[attr-defined]
         sub.add_parser("bench", help="speed against accuracy: sweep every method's accuracy "
                                      "knobs (needs rodlaw-bench)")
+        sub._parser_class = _LibraryParser  # type: ignore[attr-defined]
+        sub.add_parser("library", help="a sequence library: one study per sequence on Dask, "
+                                       "per-type laws pooled (needs rodlaw-bench)")
     finally:
         sub._parser_class = saved  # type: ignore[attr-defined]
 

@@ -1,0 +1,1068 @@
+"""Sequence libraries: one base scene, many sequences, one law per letter pooled over all.
+
+A library (``rodlaw library LIBRARY.toml``, DESIGN.md "Sequence libraries") is a base scene
+(lattice section, loads, measurement) and many sequences, one letter per cell, whose
+``types`` give each letter's stiffness factor: the lattice's ground truth, hidden from the
+estimators, which see only the letters. This module is the pure computation (numpy, and the
+rodlaw packages the study already uses); the Dask runner and the command are rodlaw-bench's
+(:mod:`rodlaw.bench.library`)::
+
+    lib = load_library("lib.toml")                       # schema checked, sequences resolved
+    rec = run_sequence(lib.task_spec(), 0, lib.sequences[0])   # one sequence (a Dask task)
+    pooled = pool_joint([rec, ...], length=lib.length)   # the per-letter law, jackknife bands
+    rows = predict_holdout(pooled, rec, lib.task_spec())  # a held-out sequence predicted
+
+Each sequence is one task (:func:`run_sequence`): the lattice solved under every calibration
+and validation load, the calibration centerlines measured and fitted through the forward rod
+solver with one EI per letter (:func:`rodlaw.estimators.fit_output_error_field`,
+``model="typed"``), and the inverse's law samples kept. The per-letter law of the library is
+pooled from the training sequences in one of three ways, all with a jackknife over sequences
+for the band (the samples within a sequence are correlated, so sequences are the independent
+units):
+
+* :func:`pool_joint` (the library's law): one EI per letter fitted by Gauss-Newton to every
+  training sequence's calibration centerlines at once through the forward solver (exact
+  sensitivities, :func:`rodlaw.rod.planar_sensitivity`), started from :func:`pool_fits`;
+* :func:`pool_fits`: per letter, the mean of the sequences' own fitted compliances
+  ``1 / EI``, weighted by their Gauss-Newton precision (no forward solve: instant);
+* :func:`pool_types`: the sample-based fit, one weighted least-squares fit of the compliances
+  ``kappa = C(type(s)) q`` whose design stacks every training sequence's inverse samples with
+  its own cell labels (the typed estimator's compliance form,
+  :func:`rodlaw.estimators.cells.moment_design`).
+
+Measured on the 200-sequence library of DESIGN.md (packages/bench/README.md): the joint fit
+and the average meet 1 % on the stiffness ratios, the sample-based one does not (~4-5 %: the
+inverse's curvature smooths the contrast between neighbouring cells); held out, the joint
+law predicts best.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import os
+import time
+import tomllib
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .scene import Scene, SceneError
+
+__all__ = ["Library", "LibraryError", "PooledTypes", "generate_sequences", "load_library",
+           "pool_fits", "pool_joint", "pool_types", "predict_holdout", "reference_stiffness",
+           "run_sequence", "sequence_file_name", "split_holdout", "task_key", "truth_table"]
+
+log = logging.getLogger("rodlaw.study.library")
+
+#: Keys of a library file, of its [sequences] table.
+_TOP = ("name", "scene", "sequences")
+_SEQUENCES = ("count", "length", "alphabet", "seed", "list", "file", "types", "holdout")
+#: Confidence level of the pooled bands (Student t over the jackknife, n_sequences - 1 dof).
+LEVEL = 0.95
+#: Longest sequence written whole into a file name (longer: a prefix and a hash).
+_NAME_LETTERS = 64
+
+
+class LibraryError(SceneError):
+    """A library that cannot be run: the message names the key and the valid range."""
+
+
+# ----------------------------------------------------------------------------- sequences
+def generate_sequences(count: int, length: int, alphabet: str, seed: int = 0) -> list[str]:
+    """``count`` random sequences of ``length`` letters drawn i.i.d. from ``alphabet``.
+
+    Parameters
+    ----------
+    count : int >= 1
+    length : int >= 1
+        Letters per sequence (one per cell).
+    alphabet : str
+        Distinct letters, e.g. ``"ACGT"``.
+    seed : int >= 0
+        ``numpy.random.default_rng(seed).choice(list(alphabet), (count, length))``: the same
+        seed gives the same library on any machine.
+
+    Returns
+    -------
+    list of str
+    """
+    letters = np.array(list(alphabet))
+    draw = np.random.default_rng(seed).choice(letters, size=(count, length))
+    return ["".join(row) for row in draw]
+
+
+def split_holdout(n: int, holdout: float, seed: int = 0) -> tuple[list[int], list[int]]:
+    """The train/test split of a library: ``round(holdout * n)`` sequences held out.
+
+    Parameters
+    ----------
+    n : int >= 1
+        Sequences in the library.
+    holdout : float in [0, 1)
+        Fraction predicted with the pooled law and not pooled.
+    seed : int
+        The held-out indices are the first ones of ``default_rng(seed).permutation(n)``.
+
+    Returns
+    -------
+    train, test : list of int
+        Sorted indices; at least one training sequence.
+    """
+    k = min(round(holdout * n), n - 1)
+    order = np.random.default_rng(seed).permutation(n)
+    test = sorted(int(i) for i in order[:k])
+    chosen = set(test)
+    return [i for i in range(n) if i not in chosen], test
+
+
+def sequence_file_name(index: int, sequence: str) -> str:
+    """``<index>-<sequence>.json`` (index 4 digits; a long sequence: a prefix and a hash)."""
+    tag = sequence
+    if len(sequence) > _NAME_LETTERS:
+        tag = sequence[:48] + "-" + hashlib.sha1(sequence.encode()).hexdigest()[:12]
+    return f"{index:04d}-{tag}.json"
+
+
+def _read_sequence_file(path: Path) -> list[str]:
+    """One sequence per line, or FASTA-like records (``>`` header lines, then the sequence
+    over one or more lines); blank lines and ``#`` comments are skipped."""
+    out: list[str] = []
+    fasta = False
+    current: list[str] = []
+    for raw in path.read_text(encoding="utf-8").splitlines():
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        if line.startswith(">"):
+            fasta = True
+            if current:
+                out.append("".join(current))
+            current = []
+        elif fasta:
+            current.append(line)
+        else:
+            out.append(line)
+    if current:
+        out.append("".join(current))
+    return out
+
+
+# ----------------------------------------------------------------------------- the library
+@dataclass(frozen=True)
+class Library:
+    """A sequence library: a base scene, the sequences and the ground-truth factors.
+
+    Parameters
+    ----------
+    name : str
+        Names the default output folder ``rodlaw-out/<name>``.
+    scene : dict
+        The base scene as a scene dict (:meth:`Scene.to_dict` of the first sequence's scene,
+        without its sequence): lattice, loads and measurement of every sequence.
+    sequences : tuple of str
+        One letter per cell each (``[scene.lattice] cells`` letters).
+    types : dict of str to float
+        The stiffness factor > 0 of each letter (the ground truth).
+    holdout : float
+        Fraction of the sequences predicted with the pooled law and not pooled.
+    seed : int
+        Seed of the generator and of the train/test split.
+    origin : dict
+        How the sequences were given (``{"count", "alphabet", "seed"}``, ``{"list": n}`` or
+        ``{"file": path}``).
+    source : str
+        The library file (or ``"python"``).
+    """
+
+    name: str
+    scene: Mapping[str, Any]
+    sequences: tuple[str, ...]
+    types: Mapping[str, float]
+    holdout: float = 0.2
+    seed: int = 0
+    origin: Mapping[str, Any] = field(default_factory=dict)
+    source: str = "python"
+
+    @property
+    def cells(self) -> int:
+        """Cells of each lattice (the sequences' length)."""
+        return int(self.scene["lattice"]["cells"])
+
+    @property
+    def length(self) -> float:
+        """Rod length L = cells x spacing (length units)."""
+        return float(self.cells * self.scene["lattice"]["spacing"])
+
+    def split(self) -> tuple[list[int], list[int]]:
+        """(train, test) indices (:func:`split_holdout`)."""
+        return split_holdout(len(self.sequences), self.holdout, self.seed)
+
+    def task_spec(self) -> dict[str, Any]:
+        """What every task needs, as plain data (picklable, JSON-ready): the base scene and
+        the types."""
+        return {"scene": json.loads(json.dumps(dict(self.scene))), "types": dict(self.types),
+                "name": self.name}
+
+    def to_dict(self) -> dict[str, Any]:
+        """The library as run (``library.json["library"]``), sequences included."""
+        train, test = self.split()
+        return {"name": self.name, "source": self.source, "cells": self.cells,
+                "count": len(self.sequences), "types": dict(self.types),
+                "holdout": self.holdout, "seed": self.seed, "origin": dict(self.origin),
+                "train": len(train), "test": len(test), "scene": dict(self.scene)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, name: str | None = None,
+                  source: str = "python", base: str | os.PathLike[str] | None = None
+                  ) -> Library:
+        """Parse a library from the dict of its TOML file.
+
+        Parameters
+        ----------
+        data : mapping
+            The parsed TOML (keys ``name``, ``[scene]``, ``[sequences]``).
+        name : str, optional
+            Name when ``data`` has none (the file's stem).
+        source : str
+            Named in error messages.
+        base : path-like, optional
+            Folder that ``[sequences] file`` is relative to (default: the working folder).
+
+        Raises
+        ------
+        LibraryError
+            Unknown keys (listing the valid ones), wrong types or ranges, sequences of the
+            wrong length or with letters that ``types`` lacks (naming the sequence).
+        """
+        try:
+            return _parse_library(data, name=name, source=source,
+                                  base=Path(base) if base is not None else Path.cwd())
+        except SceneError as exc:
+            raise LibraryError(f"library {source}: {exc}") from None
+
+
+def load_library(path: str | os.PathLike[str]) -> Library:
+    """Read a library TOML file (:meth:`Library.from_dict`; ``file`` relative to it).
+
+    Raises
+    ------
+    LibraryError
+        A missing or unreadable file, invalid TOML, or a schema error (naming the key).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise LibraryError(f"library file {os.fspath(path)!r} does not exist")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as exc:
+        raise LibraryError(f"library {os.fspath(path)}: not valid TOML: {exc}") from None
+    return Library.from_dict(data, name=p.stem, source=os.fspath(path), base=p.parent)
+
+
+def _check_keys(table: Mapping[str, Any], valid: Sequence[str], where: str) -> None:
+    unknown = [k for k in table if k not in valid]
+    if unknown:
+        raise LibraryError(f"unknown key{'s' if len(unknown) > 1 else ''} "
+                           f"{', '.join(map(repr, unknown))} in {where}; valid keys: "
+                           f"{', '.join(valid)}")
+
+
+def _int(value: Any, key: str, least: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise LibraryError(f"{key} must be an integer >= {least}, got {value!r}")
+    return int(value)
+
+
+def _types(raw: Any) -> dict[str, float]:
+    if not isinstance(raw, Mapping) or not raw:
+        raise LibraryError("[sequences] types must be a table of letter = factor > 0 (e.g. "
+                           f"{{A = 0.7, C = 0.9, G = 1.1, T = 1.3}}), got {raw!r}")
+    out = {}
+    for letter, v in raw.items():
+        if len(letter) != 1 or letter.isspace():
+            raise LibraryError(f"[sequences] types keys must be single letters, got {letter!r}")
+        if isinstance(v, bool) or not isinstance(v, int | float) or not (
+                math.isfinite(v) and v > 0):
+            raise LibraryError(f"[sequences] types.{letter} must be a finite number > 0, got "
+                               f"{v!r}")
+        out[letter] = float(v)
+    return out
+
+
+def _resolve_sequences(seq: Mapping[str, Any], cells: int, types: Mapping[str, float],
+                       base: Path) -> tuple[list[str], dict[str, Any], int]:
+    given = [k for k in ("count", "list", "file") if k in seq]
+    if len(given) != 1:
+        raise LibraryError("[sequences] needs exactly one of count (generated, with alphabet "
+                           "and seed), list (the sequences) or file (one per line, or FASTA); "
+                           f"got {', '.join(given) or 'none'}")
+    seed = _int(seq.get("seed", 0), "[sequences] seed", 0)
+    kind = given[0]
+    if kind != "count":
+        stray = [k for k in ("alphabet", "length") if k in seq]
+        if stray:
+            raise LibraryError(f"[sequences] {', '.join(stray)} belong(s) to count (a "
+                               f"generated library); with {kind}, drop it")
+    if kind == "count":
+        count = _int(seq["count"], "[sequences] count", 1)
+        length = _int(seq.get("length", cells), "[sequences] length", 1)
+        if length != cells:
+            raise LibraryError(f"[sequences] length must equal [scene.lattice] cells = {cells} "
+                               f"(one letter per cell), got {length}")
+        alphabet = seq.get("alphabet")
+        if alphabet is None:
+            alphabet = "".join(types)
+        if not isinstance(alphabet, str) or not alphabet or len(set(alphabet)) != len(
+                alphabet):
+            raise LibraryError(f"[sequences] alphabet must be a string of distinct letters "
+                               f"(e.g. \"ACGT\"), got {alphabet!r}")
+        missing = sorted(set(alphabet) - set(types))
+        if missing:
+            raise LibraryError(f"[sequences] alphabet has {', '.join(map(repr, missing))} "
+                               f"with no factor in [sequences] types (which has "
+                               f"{', '.join(map(repr, types))})")
+        return (generate_sequences(count, cells, alphabet, seed),
+                {"count": count, "alphabet": alphabet, "seed": seed}, seed)
+    if kind == "list":
+        raw = seq["list"]
+        if isinstance(raw, str) or not isinstance(raw, Sequence) or not raw or not all(
+                isinstance(x, str) for x in raw):
+            raise LibraryError(f"[sequences] list must be a non-empty list of strings, got "
+                               f"{raw!r}")
+        out, where = [x.strip() for x in raw], "[sequences] list"
+        origin: dict[str, Any] = {"list": len(out)}
+    else:
+        if not isinstance(seq["file"], str):
+            raise LibraryError(f"[sequences] file must be a path (a string), got "
+                               f"{seq['file']!r}")
+        path = base / seq["file"]
+        if not path.is_file():
+            raise LibraryError(f"[sequences] file {seq['file']!r}: no such file (looked for "
+                               f"{path})")
+        out, where = _read_sequence_file(path), f"[sequences] file {seq['file']!r}"
+        if not out:
+            raise LibraryError(f"{where} holds no sequence")
+        origin = {"file": os.fspath(path)}
+    for i, s in enumerate(out):
+        if len(s) != cells:
+            raise LibraryError(f"{where}: sequence {i + 1} has {len(s)} letters; each needs "
+                               f"[scene.lattice] cells = {cells} (one letter per cell)")
+        bad = sorted(set(s) - set(types))
+        if bad:
+            raise LibraryError(f"{where}: sequence {i + 1} has letter(s) "
+                               f"{', '.join(map(repr, bad))} with no factor in [sequences] "
+                               f"types (which has {', '.join(map(repr, types))})")
+    return out, origin, seed
+
+
+def _parse_library(data: Mapping[str, Any], *, name: str | None, source: str,
+                   base: Path) -> Library:
+    if not isinstance(data, Mapping):
+        raise LibraryError(f"a library must be a table, got {type(data).__name__}")
+    _check_keys(data, _TOP, "the library's top level")
+    lib_name = data.get("name", name)
+    if not isinstance(lib_name, str):
+        raise LibraryError(f"name must be a string (it names the output folder), got "
+                           f"{lib_name!r}")
+    scene_raw = data.get("scene")
+    if not isinstance(scene_raw, Mapping):
+        raise LibraryError("[scene] is missing or not a table: give the base scene (its "
+                           "[scene.lattice], [[scene.calibration]], [[scene.validation]])")
+    lat = scene_raw.get("lattice", {})
+    if not isinstance(lat, Mapping):
+        raise LibraryError(f"[scene.lattice] must be a table, got {lat!r}")
+    given = [k for k in ("profile", "sequence", "types", "resolved_profile") if k in lat]
+    if given:
+        raise LibraryError(f"[scene.lattice] {', '.join(given)}: a library's lattices take "
+                           "their sequence from [sequences] and the factors from [sequences] "
+                           "types; drop it from [scene.lattice]")
+    seq = data.get("sequences")
+    if not isinstance(seq, Mapping):
+        raise LibraryError("[sequences] is missing or not a table: give count (with alphabet "
+                           "and seed), list or file, and types")
+    _check_keys(seq, _SEQUENCES, "[sequences]")
+    if "types" not in seq:
+        raise LibraryError("[sequences] types is missing: the stiffness factor of each letter "
+                           "(e.g. {A = 0.7, C = 0.9, G = 1.1, T = 1.3})")
+    types = _types(seq["types"])
+    holdout = seq.get("holdout", 0.2)
+    if isinstance(holdout, bool) or not isinstance(holdout, int | float) or not (
+            0.0 <= holdout < 1.0):
+        raise LibraryError(f"[sequences] holdout must be a fraction in [0, 1), got {holdout!r}")
+    cells = lat.get("cells", 30)
+    if isinstance(cells, bool) or not isinstance(cells, int):
+        raise LibraryError(f"[scene.lattice] cells must be an integer >= 5, got {cells!r}")
+    sequences, origin, seed = _resolve_sequences(seq, cells, types, base)
+    # the base scene, checked with the first sequence (and read back without it)
+    table = dict(scene_raw)
+    table.setdefault("name", lib_name)
+    table["lattice"] = {**lat, "sequence": sequences[0], "types": types}
+    try:
+        scene = Scene.from_dict(table, source=f"{source} [scene]")
+    except SceneError as exc:
+        raise LibraryError(str(exc).replace("[lattice]", "[scene.lattice]")) from None
+    _check_planar_dead(scene)
+    sd = scene.to_dict()
+    for k in ("sequence", "types", "resolved_profile", "profile"):
+        sd["lattice"].pop(k, None)
+    return Library(name=lib_name, scene=sd, sequences=tuple(sequences), types=types,
+                   holdout=float(holdout), seed=seed, origin=origin, source=source)
+
+
+def _check_planar_dead(scene: Scene) -> None:
+    """The per-sequence fit is planar output error: dead loads in the x-y plane."""
+    for kind, loads in (("calibration", scene.calibration), ("validation", scene.validation)):
+        for i, ld in enumerate(loads):
+            f, m = ld.force, ld.moment
+            if ld.follower or f[2] != 0.0 or m[0] != 0.0 or m[1] != 0.0:
+                raise LibraryError(
+                    f"[[scene.{kind}]] load {i + 1}: a library fits each sequence through the "
+                    "planar rod solver, so its loads must be dead (follower = false) and in the "
+                    "x-y plane: force = [fx, fy, 0], moment = [0, 0, mz]")
+
+
+# ----------------------------------------------------------------------------- one task
+def task_key(spec: Mapping[str, Any], sequence: str) -> str:
+    """What a finished sequence's result depends on (a rerun with another scene redoes it).
+
+    Parameters
+    ----------
+    spec : mapping
+        :meth:`Library.task_spec`.
+    sequence : str
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256 of the scene, the types and the sequence.
+    """
+    text = json.dumps({"scene": spec["scene"], "types": spec["types"], "sequence": sequence,
+                       "version": 2}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _scene_of(spec: Mapping[str, Any], index: int, sequence: str) -> Scene:
+    table = json.loads(json.dumps(spec["scene"]))
+    table["name"] = f"{spec.get('name', 'library')}-{index}"
+    table["lattice"]["sequence"] = sequence
+    table["lattice"]["types"] = dict(spec["types"])
+    est = table.get("estimators", {})
+    # the library's own fit is the typed output-error one; the scene's list is not run
+    table["estimators"] = {"use": ["typed"], "output_error": "none",
+                           "output_error_field": "none",
+                           "clamp_cells": est.get("clamp_cells", 0)}
+    return Scene.from_dict(table, source=f"library sequence {index}", check_estimators=False)
+
+
+def run_sequence(spec: Mapping[str, Any], index: int, sequence: str) -> dict[str, Any]:
+    """One sequence of a library: its lattice solved, measured, fitted (a Dask task).
+
+    Never raises for a sequence that fails: the record says ``"status": "failed"`` with the
+    reason (a library lists its failures, never drops them).
+
+    Parameters
+    ----------
+    spec : mapping
+        :meth:`Library.task_spec` (plain data: the base scene and the types).
+    index : int
+        The sequence's index in the library (seeds its measurement noise).
+    sequence : str
+        One letter per cell, clamp first.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``index``, ``sequence``, ``key``, ``status`` (``"ok"``/``"failed"``),
+        ``reason``, ``seconds``, ``steps`` (seconds of ``lattice``, ``fit``), ``calibration``
+        (per load: force, moment, iterations, tip_displacement), ``fit`` (the sequence's own
+        typed output-error fit: ``types`` {letter: {stiffness, log_sd, n_cells, identified}},
+        ``centerline_rms``, ``iterations``), ``samples`` (the inverse's law samples per
+        calibration load: s, kappa, moment, weight), ``shapes`` (the measured calibration
+        centerlines: s, points, force, moment) and ``validation`` (per validation load:
+        force, moment, s, points of the lattice's centerline).
+    """
+    from .pipeline import StudyConvergenceError
+
+    t0 = time.perf_counter()
+    rec: dict[str, Any] = {"index": int(index), "sequence": sequence,
+                           "key": task_key(spec, sequence), "status": "failed",
+                           "reason": None}
+    steps: dict[str, float] = {}
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            # a task's warnings (e.g. an overflow in a rejected Levenberg-Marquardt trial)
+            # go into its record, the same under pytest's filterwarnings = error as in use
+            warnings.simplefilter("always")
+            _run_steps(spec, index, sequence, rec, steps)
+    except (StudyConvergenceError, SceneError, ValueError, RuntimeError, ArithmeticError,
+            np.linalg.LinAlgError) as exc:
+        rec["reason"] = f"{type(exc).__name__}: {exc}"
+        log.warning("sequence %d (%s) failed: %s", index, sequence, rec["reason"])
+    rec["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
+    rec["steps"] = steps
+    rec["seconds"] = time.perf_counter() - t0
+    from rodlaw.core import json_ready
+
+    return json_ready(rec)  # type: ignore[no-any-return]
+
+
+def _run_steps(spec: Mapping[str, Any], index: int, sequence: str, rec: dict[str, Any],
+               steps: dict[str, float]) -> None:
+    """:func:`run_sequence`'s work; fills ``rec`` and ``steps`` (raises on failure)."""
+    scene = _scene_of(spec, index, sequence)
+    t = time.perf_counter()
+    lattice = scene.lattice.build()
+    rng = np.random.default_rng([scene.measurement.seed, int(index)])
+    cal, measured, samples, shapes = [], [], [], []
+    idx = scene.station_index()
+    for i, ld in enumerate(scene.calibration):
+        eq = _solve(lattice, ld, f"calibration load {i + 1}")
+        m = _measure(eq, ld, idx, scene.measurement.noise, rng)
+        measured.append(m)
+        cal.append({"force": list(ld.force), "moment": list(ld.moment),
+                    "iterations": int(eq.iterations),
+                    "tip_displacement": [float(v) for v in eq.tip_displacement]})
+        samples.append(_samples(m, scene.measurement.noise, i))
+        shapes.append({"s": m.s, "points": m.points, "force": list(ld.force),
+                       "moment": list(ld.moment)})
+    val = []
+    for i, ld in enumerate(scene.validation):
+        veq = _solve(lattice, ld, f"validation load {i + 1}", arc_length=True)
+        vs, vc = veq.centerline()
+        val.append({"force": list(ld.force), "moment": list(ld.moment),
+                    "converged": bool(veq.converged), "s": np.asarray(vs, float),
+                    "points": np.asarray(vc, float)})
+    steps["lattice"] = time.perf_counter() - t
+    t = time.perf_counter()
+    rec["fit"] = _typed_fit(scene, measured, sequence)
+    steps["fit"] = time.perf_counter() - t
+    rec.update(status="ok", calibration=cal, samples=samples, shapes=shapes,
+               validation=val)
+
+
+@dataclass(frozen=True)
+class _Shape:
+    """A measured calibration centerline and its dead tip wrench (global components)."""
+
+    s: np.ndarray
+    points: np.ndarray
+    force: np.ndarray
+    moment: np.ndarray
+
+
+def _solve(lattice: Any, load: Any, what: str, arc_length: bool = False) -> Any:
+    """The lattice under ``load`` (Newton; then the arc-length method if asked)."""
+    from rodlaw.lattice import solve_static
+
+    from .pipeline import StudyConvergenceError
+
+    eq = solve_static(lattice, load.tip_load(), raise_on_failure=False)
+    if not eq.converged and arc_length:
+        eq = solve_static(lattice, load.tip_load(), method="arc-length",
+                          raise_on_failure=False)
+    if not eq.converged:
+        raise StudyConvergenceError(
+            f"the lattice under {what} did not converge (residual {eq.residual:.3g}, reason: "
+            f"{eq.info.get('reason', 'unknown')}); use a smaller load")
+    return eq
+
+
+def _measure(eq: Any, load: Any, idx: np.ndarray, noise: float, rng: np.random.Generator
+             ) -> _Shape:
+    """The measured stations of the centerline (Gaussian ``noise`` per coordinate; the clamp
+    station exact), as the study measures them."""
+    s, c = eq.centerline()
+    s = np.asarray(s, dtype=float)[idx]
+    points = np.array(c, dtype=float)[idx]
+    if noise > 0:
+        points[1:] += rng.normal(0.0, noise, size=points[1:].shape)
+    return _Shape(s, points, np.asarray(load.force, float), np.asarray(load.moment, float))
+
+
+def _samples(m: _Shape, noise: float, i: int) -> dict[str, Any]:
+    """The inverse's law samples of a measured shape (the study's Tikhonov inverse)."""
+    from rodlaw.rod import invert_shape
+
+    from .pipeline import INVERSE_METHOD
+
+    try:
+        inv = invert_shape(m.points, force=m.force, moment=m.moment, s=m.s,
+                           method=INVERSE_METHOD, noise=noise if noise > 0 else None)
+    except ValueError as exc:
+        raise ValueError(f"calibration load {i + 1}: the inverse cannot invert the measured "
+                         f"shape: {exc}") from exc
+    p = inv.planar
+    return {"s": p.s, "kappa": p.kappa, "moment": p.moment, "weight": p.weight}
+
+
+def _typed_fit(scene: Scene, measured: Sequence[Any], sequence: str) -> dict[str, Any]:
+    """One EI per letter through the forward solver (exact sensitivities), this sequence."""
+    from rodlaw.estimators import fit_output_error_field
+
+    fit = fit_output_error_field([(m.s, m.points) for m in measured],
+                                 [(m.force, m.moment) for m in measured],
+                                 n_cells=scene.lattice.cells, length=scene.lattice.length,
+                                 cell_types=tuple(sequence), model="typed")
+    bad = set(int(i) for i in fit.unidentified)
+    types = {}
+    for letter in dict.fromkeys(sequence):
+        cells = [i for i, c in enumerate(sequence) if c == letter]
+        types[letter] = {"stiffness": float(fit.stiffness[cells[0]]),
+                         "log_sd": float(fit.log_sd[cells[0]]), "n_cells": len(cells),
+                         "identified": not all(i in bad for i in cells)}
+    return {"method": "output-error typed (fit_output_error_field, model='typed')",
+            "types": types, "centerline_rms": [float(v) for v in fit.centerline_rms],
+            "iterations": int(fit.iterations)}
+
+
+# ----------------------------------------------------------------------------- pooling
+@dataclass(frozen=True)
+class PooledTypes:
+    """The per-letter law of a library, pooled over its training sequences.
+
+    Attributes
+    ----------
+    types : dict of str to dict
+        Per letter: ``stiffness_at_zero`` (EI, force x length^2), ``band`` [lo, hi] (the
+        ``level`` jackknife interval over sequences, Student t, log scale), ``n_cells`` (cells
+        of that letter pooled), ``n_sequences`` (sequences holding it).
+    method : str
+        How it was pooled.
+    n_sequences : int
+        Sequences pooled.
+    level : float
+    """
+
+    types: dict[str, dict[str, Any]]
+    method: str
+    n_sequences: int
+    level: float = LEVEL
+
+    def stiffness(self, sequence: str) -> np.ndarray:
+        """EI per cell of ``sequence`` (force x length^2).
+
+        Raises
+        ------
+        ValueError
+            A letter the pooled table has no stiffness for (naming it).
+        """
+        missing = sorted({c for c in sequence
+                          if self.types.get(c, {}).get("stiffness_at_zero") is None})
+        if missing:
+            raise ValueError(f"the pooled law has no stiffness for letter(s) "
+                             f"{', '.join(map(repr, missing))} (not in any training sequence, "
+                             f"or never identified)")
+        return np.array([self.types[c]["stiffness_at_zero"] for c in sequence], dtype=float)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``library.json["types"]`` and the method (JSON-ready)."""
+        return {"types": self.types, "method": self.method, "n_sequences": self.n_sequences,
+                "level": self.level}
+
+
+def _t_quantile(level: float, dof: int) -> float:
+    from scipy.stats import t
+
+    return float(t.ppf(0.5 + level / 2.0, max(dof, 1)))
+
+
+def _jackknife(estimates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mean of the leave-one-out estimates, jackknife standard error), per column; rows are
+    the leave-one-out estimates (NaN where undefined)."""
+    n = np.sum(np.isfinite(estimates), axis=0)
+    mean = np.nanmean(estimates, axis=0)
+    var = (n - 1) / np.maximum(n, 1) * np.nansum((estimates - mean) ** 2, axis=0)
+    return mean, np.sqrt(var)
+
+
+def _band(c: float, se: float, z: float) -> list[float]:
+    """EI band from the compliance C and its standard error, on a log scale."""
+    sd_log = se / c
+    return [float(math.exp(-z * sd_log) / c), float(math.exp(z * sd_log) / c)]
+
+
+def pool_fits(records: Sequence[Mapping[str, Any]], *, level: float = LEVEL,
+              weighting: str = "precision") -> PooledTypes:
+    """Pool the sequences' own typed fits into one stiffness per letter.
+
+    Per letter, the compliances ``C = 1 / EI`` of the sequences that hold (and identify) it
+    are averaged with weights ``w_j`` (``"precision"``: ``1 / (C_j sd_j)^2`` from the fit's
+    Gauss-Newton ``log_sd``; ``"cells"``: the letter's cells in the sequence; ``"equal"``).
+    The band is a jackknife over sequences (leave one sequence out, refit the means).
+
+    Parameters
+    ----------
+    records : sequence of dict
+        :func:`run_sequence` results with ``status == "ok"`` (others are skipped).
+    level : float in (0, 1)
+    weighting : {"precision", "cells", "equal"}
+
+    Returns
+    -------
+    PooledTypes
+
+    Raises
+    ------
+    ValueError
+        No usable record, or a bad ``weighting``/``level``.
+    """
+    if weighting not in ("precision", "cells", "equal"):
+        raise ValueError(f"weighting must be 'precision', 'cells' or 'equal', got "
+                         f"{weighting!r}")
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must lie in (0, 1), got {level!r}")
+    ok = [r for r in records if r.get("status") == "ok" and r.get("fit")]
+    if not ok:
+        raise ValueError("no finished sequence to pool (every record failed or is missing)")
+    letters = sorted({c for r in ok for c in r["fit"]["types"]})
+    n = len(ok)
+    C = np.full((n, len(letters)), np.nan)
+    W = np.zeros((n, len(letters)))
+    cells = np.zeros((n, len(letters)))
+    for j, r in enumerate(ok):
+        for k, letter in enumerate(letters):
+            t = r["fit"]["types"].get(letter)
+            if not t or not t["identified"] or not t["stiffness"] or t["stiffness"] <= 0:
+                continue
+            C[j, k] = 1.0 / t["stiffness"]
+            cells[j, k] = t["n_cells"]
+            if weighting == "precision":
+                sd = float(t.get("log_sd") or 0.0)
+                W[j, k] = 1.0 / max(C[j, k] * sd, 1e-300) ** 2 if sd > 0 else 0.0
+            elif weighting == "cells":
+                W[j, k] = t["n_cells"]
+            else:
+                W[j, k] = 1.0
+    W = np.where(np.isfinite(C), W, 0.0)
+    if weighting == "precision":  # a fit with no covariance (exact data): equal weights
+        W = np.where((np.isfinite(C)) & (W.sum(axis=0) == 0), 1.0, W)
+    Cz = np.where(np.isfinite(C), C, 0.0)
+    sw, swc = W.sum(axis=0), (W * Cz).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c_all = swc / sw
+        loo = (swc[None, :] - W * Cz) / (sw[None, :] - W)
+    loo = np.where(np.isfinite(C) & (sw[None, :] - W > 0), loo, np.nan)
+    _, se = _jackknife(loo)
+    out: dict[str, dict[str, Any]] = {}
+    for k, letter in enumerate(letters):
+        nk = int(np.isfinite(C[:, k]).sum())
+        if nk == 0 or not (c_all[k] > 0):
+            out[letter] = {"stiffness_at_zero": None, "band": None, "n_cells": 0,
+                           "n_sequences": 0}
+            continue
+        z = _t_quantile(level, nk - 1)
+        band = _band(float(c_all[k]), float(se[k]), z) if nk > 1 else [None, None]
+        out[letter] = {"stiffness_at_zero": float(1.0 / c_all[k]), "band": band,
+                       "n_cells": int(cells[:, k].sum()), "n_sequences": nk}
+    return PooledTypes(types=out, n_sequences=n, level=level,
+                       method=f"output-error typed fit per sequence; compliances averaged "
+                              f"over sequences ({weighting} weights); jackknife over "
+                              f"sequences, Student t, log scale")
+
+
+def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
+               start: PooledTypes | None = None, max_iter: int = 8, xtol: float = 1e-6,
+               level: float = LEVEL) -> PooledTypes:
+    """One EI per letter fitted to every training sequence's calibration centerlines at once.
+
+    Gauss-Newton on ``theta = log EI`` per letter: the residuals of all sequences and loads,
+    ``(r_rod(s_i) - points_i) / L``, stacked; each sequence's exact Jacobian with respect to
+    its cells' log EI (:func:`rodlaw.rod.planar_sensitivity`) mapped to the letters by its
+    own labels. The band is a jackknife over sequences from the normal equations at the
+    optimum (leave one sequence out: one Gauss-Newton step from the optimum).
+
+    Parameters
+    ----------
+    records : sequence of dict
+        :func:`run_sequence` results (``status == "ok"``; others skipped) with ``shapes``.
+    length : float
+        Rod length L (length units).
+    start : PooledTypes, optional
+        Starting law (default :func:`pool_fits` of the same records).
+    max_iter : int
+        Most Gauss-Newton iterations.
+    xtol : float
+        Converged when the largest step in log EI is below it.
+    level : float
+
+    Returns
+    -------
+    PooledTypes
+
+    Raises
+    ------
+    ValueError
+        No usable record.
+    """
+    from rodlaw.rod import LinearLaw, PiecewiseLaw, Rod, planar_sensitivity
+
+    ok = [r for r in records if r.get("status") == "ok" and r.get("shapes")]
+    if not ok:
+        raise ValueError("no finished sequence with shapes to pool")
+    first = start or pool_fits(ok, level=level)
+    letters = sorted(k for k, v in first.types.items() if v.get("stiffness_at_zero"))
+    theta = np.log([first.types[k]["stiffness_at_zero"] for k in letters])
+    maps = []
+    for r in ok:
+        seq = r["sequence"]
+        T = np.zeros((len(seq), len(letters)))
+        T[np.arange(len(seq)), [letters.index(c) for c in seq]] = 1.0
+        maps.append(T)
+    n = len(ok)
+    states: list[list[Any]] = [[None] * len(r["shapes"]) for r in ok]
+
+    def normal(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        G = np.zeros((n, len(letters), len(letters)))
+        b = np.zeros((n, len(letters)))
+        phi = 0.0
+        for j, (r, T) in enumerate(zip(ok, maps, strict=True)):
+            ei = T @ np.exp(theta)
+            law = PiecewiseLaw.linear(np.linspace(0.0, length, T.shape[0] + 1), ei)
+            rod = Rod(length=length, bending=(law, law), torsion=LinearLaw(float(ei.mean())))
+            for k, sh in enumerate(r["shapes"]):
+                sol, jac = planar_sensitivity(rod, sh["force"], sh["moment"],
+                                              np.asarray(sh["s"], float),
+                                              initial=states[j][k])
+                states[j][k] = sol
+                res = ((sol.positions - np.asarray(sh["points"], float)) / length).ravel()
+                J = (jac.reshape(-1, T.shape[0]) / length) @ T
+                G[j] += J.T @ J
+                b[j] -= J.T @ res
+                phi += float(res @ res)
+        return G, b, phi
+
+    G, b, phi = normal(theta)
+    iterations = 0
+    for iterations in range(1, max_iter + 1):  # noqa: B007 (reported below)
+        step = np.linalg.solve(G.sum(axis=0), b.sum(axis=0))
+        t_new = theta + step
+        G_new, b_new, phi_new = normal(t_new)
+        if phi_new > phi:  # no descent: keep the best
+            break
+        theta, G, b, phi = t_new, G_new, b_new, phi_new
+        if np.max(np.abs(step)) < xtol:
+            break
+    stations = max(sum(len(sh["s"]) for r in ok for sh in r["shapes"]), 1)
+    Gs, bs = G.sum(axis=0), b.sum(axis=0)
+    loo = np.full((n, len(letters)), np.nan)
+    present = np.array([T.sum(axis=0) > 0 for T in maps])
+    for j in range(n):
+        try:
+            loo[j] = theta + np.linalg.solve(Gs - G[j], bs - b[j])
+        except np.linalg.LinAlgError:
+            continue
+    loo[~present] = np.nan
+    _, se = _jackknife(loo)
+    out: dict[str, dict[str, Any]] = {}
+    for k, letter in enumerate(letters):
+        nk = int(present[:, k].sum())
+        z = _t_quantile(level, nk - 1)
+        ei = float(np.exp(theta[k]))
+        out[letter] = {"stiffness_at_zero": ei,
+                       "band": [ei * math.exp(-z * se[k]), ei * math.exp(z * se[k])]
+                       if nk > 1 else [None, None],
+                       "n_cells": int(sum(T[:, k].sum() for T in maps)), "n_sequences": nk}
+    for letter, row in first.types.items():
+        out.setdefault(letter, dict(row))
+    return PooledTypes(types=out, n_sequences=n, level=level,
+                       method=f"joint output-error fit: one EI per letter through the forward "
+                              f"solver over every training sequence's calibration centerlines "
+                              f"(Gauss-Newton, {iterations} iteration(s), station RMS misfit "
+                              f"{math.sqrt(phi / stations):.3g} L); jackknife over sequences, "
+                              "Student t, log scale")
+
+
+def pool_types(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
+               sequences: Sequence[str], *, length: float, level: float = LEVEL,
+               clamp_cells: int = 0) -> PooledTypes:
+    """One typed compliance fit over the law samples of many sequences (sample-based).
+
+    The design stacks every sequence's samples with its own cell labels:
+    ``kappa_i = sum_c A_ic C_type(c)``, ``A`` the typed estimator's
+    :func:`rodlaw.estimators.cells.moment_design` of that sequence and load, weighted least
+    squares over all. The band is a jackknife over sequences.
+
+    Parameters
+    ----------
+    samples_by_sequence : sequence of sequence of mapping
+        Per sequence, per load: ``s``, ``kappa``, ``moment``, ``weight`` (arrays of equal
+        length; :func:`run_sequence`'s ``samples``).
+    sequences : sequence of str
+        One letter per cell, one per entry of ``samples_by_sequence``.
+    length : float
+        Rod length L (length units); the cells are equal.
+    level : float
+    clamp_cells : int >= 0
+        Samples at ``s < clamp_cells * L / cells`` are left out (the clamp's boundary layer).
+
+    Returns
+    -------
+    PooledTypes
+
+    Raises
+    ------
+    ValueError
+        Mismatched inputs, or no letter identified.
+    """
+    from rodlaw.estimators.cells import moment_design
+
+    if len(samples_by_sequence) != len(sequences) or not sequences:
+        raise ValueError(f"samples_by_sequence has {len(samples_by_sequence)} entries for "
+                         f"{len(sequences)} sequences: give one (non-empty) list per sequence")
+    letters = sorted({c for s in sequences for c in s})
+    n = len(sequences)
+    G = np.zeros((n, len(letters), len(letters)))
+    b = np.zeros((n, len(letters)))
+    cells = np.zeros(len(letters))
+    present = np.zeros((n, len(letters)), dtype=bool)
+    for j, (loads, seq) in enumerate(zip(samples_by_sequence, sequences, strict=True)):
+        m = len(seq)
+        edges = np.linspace(0.0, float(length), m + 1)
+        T = np.zeros((m, len(letters)))
+        T[np.arange(m), [letters.index(c) for c in seq]] = 1.0
+        cells += T.sum(axis=0)
+        present[j] = T.sum(axis=0) > 0
+        for smp in loads:
+            s, k = np.asarray(smp["s"], float), np.asarray(smp["kappa"], float)
+            q, w = np.asarray(smp["moment"], float), np.asarray(smp["weight"], float)
+            keep = s >= clamp_cells * float(length) / m
+            A = (moment_design(s, q, None, edges) @ T)[keep]
+            G[j] += A.T @ (A * w[keep][:, None])
+            b[j] += A.T @ (w[keep] * k[keep])
+    Gs, bs = G.sum(axis=0), b.sum(axis=0)
+    ident = np.diag(Gs) > 1e-12 * max(float(np.max(np.diag(Gs))), 1e-300)
+    idx = np.flatnonzero(ident)
+    if idx.size == 0:
+        raise ValueError("no letter is identified by the samples (every moment ~0)")
+    sub = np.ix_(idx, idx)
+    c_all = np.linalg.solve(Gs[sub], bs[idx])
+    loo = np.full((n, idx.size), np.nan)
+    for j in range(n):
+        try:
+            loo[j] = np.linalg.solve((Gs - G[j])[sub], (bs - b[j])[idx])
+        except np.linalg.LinAlgError:
+            continue
+    loo[~present[:, idx]] = np.nan  # a sequence without the letter does not inform it
+    _, se = _jackknife(loo)
+    out: dict[str, dict[str, Any]] = {}
+    for k, letter in enumerate(letters):
+        if k not in idx or not c_all[list(idx).index(k)] > 0:
+            out[letter] = {"stiffness_at_zero": None, "band": None, "n_cells": int(cells[k]),
+                           "n_sequences": int(present[:, k].sum())}
+            continue
+        i = list(idx).index(k)
+        nk = int(present[:, k].sum())
+        out[letter] = {"stiffness_at_zero": float(1.0 / c_all[i]),
+                       "band": _band(float(c_all[i]), float(se[i]),
+                                     _t_quantile(level, nk - 1)) if nk > 1 else [None, None],
+                       "n_cells": int(cells[k]), "n_sequences": nk}
+    return PooledTypes(types=out, n_sequences=n, level=level,
+                       method="sample-based: one weighted least-squares fit of the compliances "
+                              "over every sequence's inverse samples (moment_design); jackknife "
+                              "over sequences, Student t, log scale")
+
+
+# ----------------------------------------------------------------------------- held out
+def predict_holdout(pooled: PooledTypes | Mapping[str, Any], record: Mapping[str, Any],
+                    spec: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Predict a held-out sequence's validation shapes with the pooled per-letter law.
+
+    The rod gets the pooled EI of each cell's letter (:class:`rodlaw.rod.PiecewiseLaw`,
+    planar; the torsion law is not used by a planar load) and is solved under each validation
+    load; the error is DESIGN.md's ``e_i = |c_i - r(s_i)| / L``.
+
+    Parameters
+    ----------
+    pooled : PooledTypes or its ``types`` dict
+    record : mapping
+        The sequence's :func:`run_sequence` result (``status == "ok"``).
+    spec : mapping
+        :meth:`Library.task_spec`.
+
+    Returns
+    -------
+    list of dict
+        Per validation load: force, moment, centerline_rms_error, centerline_max_error,
+        tip_error (fractions of L), or ``error`` (why not predicted).
+    """
+    from rodlaw.rod import LinearLaw, PiecewiseLaw, Rod, solve_forward
+    from rodlaw.viz import centerline_error
+
+    from .pipeline import ROD_ATOL, ROD_RTOL
+
+    pooled_types = pooled.types if isinstance(pooled, PooledTypes) else pooled
+    table = PooledTypes(types=dict(pooled_types), method="", n_sequences=0)
+    lat = spec["scene"]["lattice"]
+    length = float(lat["cells"] * lat["spacing"])
+    ei = table.stiffness(record["sequence"])
+    edges = np.linspace(0.0, length, ei.size + 1)
+    law = PiecewiseLaw.linear(edges, ei)
+    rod = Rod(length=length, bending=(law, law), torsion=LinearLaw(float(np.mean(ei))))
+    rows = []
+    for v in record["validation"]:
+        row: dict[str, Any] = {"force": v["force"], "moment": v["moment"]}
+        s, c = np.asarray(v["s"], float), np.asarray(v["points"], float)
+        try:
+            sol = solve_forward(rod, force=v["force"], moment=v["moment"], follower=False,
+                                rtol=ROD_RTOL, atol=ROD_ATOL, stations=s)
+            e = centerline_error((s, c), sol, length=length)[1]
+            row.update(centerline_rms_error=float(np.sqrt(np.mean(e * e))),
+                       centerline_max_error=float(e.max()), tip_error=float(e[-1]))
+        except (RuntimeError, ValueError, ArithmeticError) as exc:
+            row.update(centerline_rms_error=None, centerline_max_error=None, tip_error=None,
+                       error=str(exc))
+        rows.append(row)
+    return rows
+
+
+def reference_stiffness(spec: Mapping[str, Any]) -> float:
+    """The homogeneous lattice's interior section law EI (factor 1; force x length^2): the
+    truth of letter t is ``types[t] * reference_stiffness`` (DESIGN.md's
+    ``EI_interior_homogeneous``)."""
+    from rodlaw.lattice import stiffness_references
+
+    table = json.loads(json.dumps(spec["scene"]))
+    table["name"] = "reference"
+    table["estimators"] = {"use": ["sinusoidal"], "output_error": "none",
+                           "output_error_field": "none"}
+    scene = Scene.from_dict(table, check_estimators=False)
+    return float(stiffness_references(scene.lattice.build(), axis="a2")["EI_interior"])
+
+
+def truth_table(pooled: PooledTypes, types: Mapping[str, float], ei_ref: float
+                ) -> dict[str, dict[str, Any]]:
+    """``library.json["types"]``: the pooled table beside the truth.
+
+    Per letter, besides :attr:`PooledTypes.types`: ``true_factor``, ``true_stiffness``
+    (factor x ``ei_ref``), ``ratio`` and ``true_ratio`` (EI over the geometric mean of the
+    letters' EI, and the same of the factors: scale-free), ``ratio_error`` (ratio /
+    true_ratio - 1) and ``stiffness_error`` (EI / true EI - 1).
+    """
+    est = {k: v["stiffness_at_zero"] for k, v in pooled.types.items()
+           if v.get("stiffness_at_zero") is not None and k in types}
+    g_est = math.exp(sum(math.log(v) for v in est.values()) / len(est)) if est else math.nan
+    g_true = math.exp(sum(math.log(types[k]) for k in est) / len(est)) if est else math.nan
+    out = {}
+    for letter, row in pooled.types.items():
+        r = dict(row)
+        f = types.get(letter)
+        r["true_factor"] = f
+        r["true_stiffness"] = f * ei_ref if f is not None else None
+        ei = row.get("stiffness_at_zero")
+        if ei is not None and f is not None:
+            r["ratio"] = ei / g_est
+            r["true_ratio"] = f / g_true
+            r["ratio_error"] = r["ratio"] / r["true_ratio"] - 1.0
+            r["stiffness_error"] = ei / (f * ei_ref) - 1.0
+        else:
+            r.update(ratio=None, true_ratio=None, ratio_error=None, stiffness_error=None)
+        out[letter] = r
+    return out

@@ -1,0 +1,218 @@
+"""Sequence libraries, the pure parts (rodlaw.study.library): schema, generator, one sequence's
+task, the pooled per-letter law and the held-out predictions (no Dask here)."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from rodlaw.study import (
+    Library,
+    LibraryError,
+    load_library,
+    pool_fits,
+    pool_joint,
+    pool_types,
+    predict_holdout,
+    run_sequence,
+)
+from rodlaw.study.library import (
+    generate_sequences,
+    reference_stiffness,
+    sequence_file_name,
+    split_holdout,
+    task_key,
+    truth_table,
+)
+
+TYPES = {"A": 0.7, "C": 0.9, "G": 1.1, "T": 1.3}
+
+#: 12 sequences of 10 cells, 3 held out: the small library of the tests.
+SMALL: dict[str, Any] = {
+    "name": "small",
+    "scene": {"lattice": {"cells": 10, "section": [2, 2]},
+              "calibration": [{"force": [0.0, 0.004, 0.0]}],
+              "validation": [{"force": [-0.001, 0.003, 0.0], "moment": [0.0, 0.0, 0.01]}]},
+    "sequences": {"count": 12, "alphabet": "ACGT", "seed": 1, "types": TYPES,
+                  "holdout": 0.25},
+}
+
+#: Measured on SMALL with seeds 0-3: the largest |ratio error| 2.05 % (letter T, seed 0), the
+#: largest held-out centerline RMS 6.7e-4 L; the tolerances leave a margin above both.
+RATIO_TOL = 0.03
+HOLDOUT_TOL = 1.5e-3
+#: The joint fit (pool_joint) on SMALL with seeds 0-5: the largest |ratio error| 1.04 %, the
+#: largest held-out centerline RMS 4.4e-4 L.
+JOINT_RATIO_TOL = 0.02
+JOINT_HOLDOUT_TOL = 1e-3
+
+
+def small(**sequences: Any) -> dict[str, Any]:
+    d = copy.deepcopy(SMALL)
+    d["sequences"].update(sequences)
+    return d
+
+
+@pytest.fixture(scope="module")
+def finished() -> tuple[Library, list[dict[str, Any]]]:
+    lib = Library.from_dict(SMALL)
+    spec = lib.task_spec()
+    return lib, [run_sequence(spec, i, s) for i, s in enumerate(lib.sequences)]
+
+
+# ----------------------------------------------------------------------------- schema
+@pytest.mark.parametrize(("change", "match"), [
+    (lambda d: d.update(bogus=1), r"unknown key 'bogus'.*valid keys: name, scene, sequences"),
+    (lambda d: d["sequences"].update(colour=1), r"'colour' in \[sequences\].*valid keys"),
+    (lambda d: d["scene"]["lattice"].update(sequence="A" * 10),
+     r"\[scene.lattice\] sequence.*\[sequences\]"),
+    (lambda d: d["scene"]["lattice"].update(profile=[1.0] * 10), r"\[scene.lattice\] profile"),
+    (lambda d: d["sequences"].pop("types"), r"\[sequences\] types is missing"),
+    (lambda d: d["sequences"].update(types={"A": -1.0}), r"\[sequences\] types.A must be"),
+    (lambda d: d["sequences"].update(holdout=1.0), r"\[sequences\] holdout must be a fraction"),
+    (lambda d: d["sequences"].update(count=0), r"\[sequences\] count must be an integer >= 1"),
+    (lambda d: d["sequences"].update(length=12), r"\[sequences\] length must equal"),
+    (lambda d: d["sequences"].update(alphabet="ACGU"), r"alphabet has 'U'"),
+    (lambda d: d["sequences"].update(list=["A" * 10]), r"exactly one of count.*list"),
+    (lambda d: (d["sequences"].pop("count"), d["sequences"].pop("alphabet"),
+                d["sequences"].update(list=["ACGTACGTAC", "ACGT"])),
+     r"\[sequences\] list: sequence 2 has 4 letters.*cells = 10"),
+    (lambda d: (d["sequences"].pop("count"), d["sequences"].pop("alphabet"),
+                d["sequences"].update(list=["ACGTACGTAX"])),
+     r"sequence 1 has letter\(s\) 'X'"),
+    (lambda d: d["scene"]["calibration"][0].update(follower=True),
+     r"\[\[scene.calibration\]\] load 1.*dead"),
+    (lambda d: d["scene"]["lattice"].update(cells=3), r"\[scene.lattice\] cells"),
+])
+def test_schema_errors_name_the_key(change: Any, match: str) -> None:
+    d = copy.deepcopy(SMALL)
+    change(d)
+    with pytest.raises(LibraryError, match=match):
+        Library.from_dict(d)
+
+
+def test_file_lines_and_fasta(tmp_path: Path) -> None:
+    seqs = generate_sequences(3, 10, "ACGT", seed=4)
+    (tmp_path / "lines.txt").write_text("# three\n" + "\n".join(seqs) + "\n")
+    (tmp_path / "recs.fa").write_text("".join(f">s{i}\n{s[:4]}\n{s[4:]}\n\n"
+                                              for i, s in enumerate(seqs)))
+    for name in ("lines.txt", "recs.fa"):
+        toml = (f'name = "f"\n[scene.lattice]\ncells = 10\n[[scene.calibration]]\n'
+                f'force = [0.0, 0.004, 0.0]\n[[scene.validation]]\nforce = [0.0, 0.003, 0.0]\n'
+                f'[sequences]\nfile = "{name}"\ntypes = {{A = 0.7, C = 0.9, G = 1.1, T = 1.3}}\n')
+        path = tmp_path / f"{name}.toml"
+        path.write_text(toml)
+        lib = load_library(path)
+        assert lib.sequences == tuple(seqs)
+        assert lib.origin["file"].endswith(name)
+    with pytest.raises(LibraryError, match="no such file"):
+        Library.from_dict({**SMALL, "sequences": {"file": "missing.txt", "types": TYPES}},
+                          base=tmp_path)
+
+
+# ----------------------------------------------------------------------------- generator
+def test_generator_is_deterministic() -> None:
+    a, b = Library.from_dict(SMALL), Library.from_dict(SMALL)
+    assert a.sequences == b.sequences
+    assert len(a.sequences) == 12 and all(len(s) == 10 for s in a.sequences)
+    assert set("".join(a.sequences)) <= set("ACGT")
+    assert a.sequences == tuple(generate_sequences(12, 10, "ACGT", seed=1))
+    assert Library.from_dict(small(seed=2)).sequences != a.sequences
+    assert a.split() == b.split() == split_holdout(12, 0.25, 1)
+    train, test = a.split()
+    assert len(test) == 3 and sorted(train + test) == list(range(12))
+    assert split_holdout(5, 0.0)[1] == [] and len(split_holdout(2, 0.9)[0]) == 1
+
+
+def test_file_names_and_keys() -> None:
+    assert sequence_file_name(7, "ACGT") == "0007-ACGT.json"
+    long = sequence_file_name(1, "A" * 500)
+    assert len(long) < 100 and long.startswith("0001-AAAA")
+    spec = Library.from_dict(SMALL).task_spec()
+    other = copy.deepcopy(spec)
+    other["types"]["A"] = 0.75
+    assert task_key(spec, "ACGTACGTAC") == task_key(copy.deepcopy(spec), "ACGTACGTAC")
+    assert task_key(spec, "ACGTACGTAC") != task_key(other, "ACGTACGTAC")
+    assert task_key(spec, "ACGTACGTAC") != task_key(spec, "ACGTACGTAA")
+
+
+# ----------------------------------------------------------------------------- one task
+def test_run_sequence_record(finished: tuple[Library, list[dict[str, Any]]]) -> None:
+    lib, recs = finished
+    rec = recs[0]
+    assert rec["status"] == "ok" and rec["reason"] is None
+    assert rec["sequence"] == lib.sequences[0] and rec["index"] == 0
+    assert set(rec["fit"]["types"]) == set(lib.sequences[0])
+    assert len(rec["samples"]) == 1 and len(rec["samples"][0]["s"]) == 11
+    assert len(rec["validation"]) == 1 and np.asarray(rec["validation"][0]["points"]).shape \
+        == (11, 3)
+    assert rec["seconds"] > 0 and {"lattice", "fit"} <= set(rec["steps"])
+    assert isinstance(rec["warnings"], list)
+    assert len(rec["shapes"]) == 1 and np.asarray(rec["shapes"][0]["points"]).shape == (11, 3)
+
+
+def test_a_failing_sequence_is_a_record_not_an_exception() -> None:
+    spec = Library.from_dict(SMALL).task_spec()
+    rec = run_sequence(spec, 3, "ACGTACGTAX")  # X has no factor
+    assert rec["status"] == "failed" and "X" in rec["reason"]
+
+
+# ----------------------------------------------------------------------------- pooling
+def test_pooled_ratios_near_the_truth(finished: tuple[Library, list[dict[str, Any]]]) -> None:
+    lib, recs = finished
+    train, _ = lib.split()
+    pooled = pool_fits([recs[i] for i in train])
+    assert pooled.n_sequences == 9
+    table = truth_table(pooled, lib.types, reference_stiffness(lib.task_spec()))
+    for letter, row in table.items():
+        assert abs(row["ratio_error"]) < RATIO_TOL, (letter, row)
+        lo, hi = row["band"]
+        assert lo < row["stiffness_at_zero"] < hi
+        assert row["n_cells"] == sum(lib.sequences[i].count(letter) for i in train)
+    # the sample-based pooling runs and gives a positive stiffness per letter with bands
+    samples = pool_types([recs[i]["samples"] for i in train],
+                         [lib.sequences[i] for i in train], length=lib.length)
+    for row in samples.types.values():
+        assert row["stiffness_at_zero"] > 0 and row["band"][0] < row["band"][1]
+
+
+def test_pooling_errors() -> None:
+    with pytest.raises(ValueError, match="no finished sequence"):
+        pool_fits([{"status": "failed"}])
+    with pytest.raises(ValueError, match="weighting"):
+        pool_fits([], weighting="bogus")
+
+
+def test_held_out_predictions(finished: tuple[Library, list[dict[str, Any]]]) -> None:
+    lib, recs = finished
+    train, test = lib.split()
+    pooled = pool_fits([recs[i] for i in train])
+    for i in test:
+        rows = predict_holdout(pooled, recs[i], lib.task_spec())
+        assert len(rows) == 1
+        assert 0 < rows[0]["centerline_rms_error"] < HOLDOUT_TOL
+        assert rows[0]["centerline_max_error"] >= rows[0]["centerline_rms_error"]
+    types = {k: dict(v) for k, v in pooled.types.items()}
+    types["A"]["stiffness_at_zero"] = None
+    with pytest.raises(ValueError, match="no stiffness for letter"):
+        predict_holdout(types, {**recs[test[0]], "sequence": "A" * 10}, lib.task_spec())
+
+
+def test_joint_pooling(finished: tuple[Library, list[dict[str, Any]]]) -> None:
+    lib, recs = finished
+    train, test = lib.split()
+    joint = pool_joint([recs[i] for i in train], length=lib.length)
+    assert "Gauss-Newton" in joint.method and joint.n_sequences == 9
+    table = truth_table(joint, lib.types, reference_stiffness(lib.task_spec()))
+    for letter, row in table.items():
+        assert abs(row["ratio_error"]) < JOINT_RATIO_TOL, (letter, row)
+        assert row["band"][0] < row["stiffness_at_zero"] < row["band"][1]
+    for i in test:
+        (row,) = predict_holdout(joint, recs[i], lib.task_spec())
+        assert 0 < row["centerline_rms_error"] < JOINT_HOLDOUT_TOL
+    with pytest.raises(ValueError, match="no finished sequence"):
+        pool_joint([{"status": "failed"}], length=10.0)
