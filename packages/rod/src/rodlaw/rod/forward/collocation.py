@@ -235,8 +235,8 @@ class _System:
         """The Newton step: ``jac^-1 rhs`` (dense LU)."""
         return np.linalg.solve(jac, rhs)
 
-    def newton(self, theta: np.ndarray, lam: float, tol: float, maxiter: int = 40
-               ) -> tuple[np.ndarray, int, bool]:
+    def newton(self, theta: np.ndarray, lam: float, tol: float, maxiter: int = 40,
+               min_damping: float = 1e-6) -> tuple[np.ndarray, int, bool]:
         """Damped Newton; converged when the update is at most ``tol`` (relative to
         ``max |theta|`` beyond 1 rad: a rod winding many turns carries the round-off of its
         large angles) and the residual is below ``1e-9`` of the load scale or has stopped
@@ -258,7 +258,7 @@ class _System:
                 if np.isfinite(nt) and (nt < (1 - 1e-4 * t) * norm or nt <= 1e-14 * scale):
                     break
                 t *= 0.5
-                if t < 1e-6:  # no decrease: converged if the update is within tolerance
+                if t < min_damping:  # no decrease: converged if the update is within tolerance
                     return theta, it, float(np.max(np.abs(step))) <= small
             stalled = nt > 0.5 * norm
             theta, r, norm = trial, rt, nt
@@ -314,7 +314,8 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
             raise exc
         target = min(1.0, lam + step)
         predicted = current + (target - lam) * slope
-        cand, its, conv = sys_.newton(predicted, target, tol, maxiter=_STEP_MAXITER)
+        cand, its, conv = sys_.newton(predicted, target, tol, maxiter=_STEP_MAXITER,
+                                      min_damping=_STEP_DAMPING)
         total += its
         if conv and float(np.max(np.abs(cand - predicted))) <= _CORRECTOR:
             slope = (cand - current) / (target - lam)
@@ -331,6 +332,9 @@ def _continuation(sys_: _System, theta: np.ndarray, tol: float, max_steps: int,
 #: in a few; one that needs more is cut (a step near a limit point would otherwise spend the
 #: full iteration budget, with line searches, on every cut).
 _STEP_MAXITER = 12
+#: The smallest line-search damping of a continuation step's Newton: a step that needs a
+#: smaller one is cut instead (from a good predictor the full step is taken).
+_STEP_DAMPING = 1.0 / 64
 
 #: Step cuts in a row after which the continuation asks whether it stalls at the law's
 #: limit moment (:func:`_continuation`'s ``at_limit``).
