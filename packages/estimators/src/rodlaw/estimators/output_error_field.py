@@ -379,6 +379,8 @@ def _paired_one_se(scores: list[tuple[float, float, float]], folds: list[np.ndar
     ref = folds[best]
     out = (best, 0.0, 0.0)
     for i in range(len(scores)):
+        if not np.all(np.isfinite(folds[i])):  # a refit that could not predict a load
+            continue
         d = folds[i] - ref
         se = float(np.std(d, ddof=1) / math.sqrt(d.size))
         if float(np.mean(d)) <= se and sizes[i] < sizes[out[0]]:
@@ -513,29 +515,45 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
         offsets = np.cumsum([0] + [3 * d.s.size for d in data])
         cands = [{"name": "per-cell", "lam": lam, "basis": None} for lam in grid]
         cands += [{"name": k, "lam": 0.0, "basis": b} for k, b in maps.items()]
-        for c in cands:
+        for c in list(cands):
             b = c["basis"]
-            c["fit"] = fit = _lm(model_, everything, p_h, c["lam"], dtd, max_iter, xtol,
-                                 basis=b, mu0=_GRID_DAMPING)
+            try:
+                c["fit"] = fit = _lm(model_, everything, p_h, c["lam"], dtd, max_iter, xtol,
+                                     basis=b, mu0=_GRID_DAMPING)
+            except (OutputErrorConvergenceError, CollocationError) as exc:
+                if b is None:  # a roughness weight of the free field: the fit fails
+                    raise
+                log.info("fit_output_error_field: the %s field is not scored: %s",
+                         c["name"], exc)  # a typed field the shapes do not follow
+                cands.remove(c)
+                continue
             c["size"] = (_hat_trace(fit[2], c["lam"], dtd)[0] if b is None
                          else float(b.shape[1]))
             if nl >= 3:
                 held = []
                 for h in everything:
                     rest = [k for k in everything if k != h]
-                    if loo_steps is None:
-                        p_h_out = _lm(model_, rest, p_h, c["lam"], dtd, max_iter, xtol,
-                                      basis=b)[0]
-                    else:
-                        p_h_out = _refit_steps(model_, rest, fit, offsets, c["lam"], dtd,
-                                               loo_steps, basis=b)
-                    res_h, _, sols = model_.evaluate(p_h_out, [h])
+                    try:
+                        if loo_steps is None:
+                            p_h_out = _lm(model_, rest, p_h, c["lam"], dtd, max_iter, xtol,
+                                          basis=b)[0]
+                        else:
+                            p_h_out = _refit_steps(model_, rest, fit, offsets, c["lam"], dtd,
+                                                   loo_steps, basis=b)
+                        res_h, _, sols = model_.evaluate(p_h_out, [h])
+                    except (OutputErrorConvergenceError, CollocationError, ValueError,
+                            ArithmeticError) as exc:  # the refit cannot predict load h
+                        log.info("fit_output_error_field: %s without load %d: %s",
+                                 _describe(c), h + 1, exc)
+                        held.append(math.inf)
+                        continue
                     model_.commit([h], sols)
                     n_h = int(np.count_nonzero(data[h].s > 0))
                     held.append(float(np.sqrt(res_h[0] @ res_h[0] / max(n_h, 1))))
                 c["folds"] = np.array(held)
-                c["score"] = float(np.mean(held))
-                c["se"] = float(np.std(held, ddof=1) / math.sqrt(nl))
+                finite = bool(np.all(np.isfinite(c["folds"])))
+                c["score"] = float(np.mean(held)) if finite else math.inf
+                c["se"] = float(np.std(held, ddof=1) / math.sqrt(nl)) if finite else math.inf
             else:
                 rr = float(fit[1] @ fit[1])
                 c["score"], c["se"] = n_res * rr / max(n_res - c["size"], 1e-300) ** 2, math.nan

@@ -802,8 +802,6 @@ def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
     ValueError
         No usable record.
     """
-    from rodlaw.rod import LinearLaw, PiecewiseLaw, Rod, planar_sensitivity
-
     ok = [r for r in records if r.get("status") == "ok" and r.get("shapes")]
     if not ok:
         raise ValueError("no finished sequence with shapes to pool")
@@ -820,24 +818,7 @@ def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
     states: list[list[Any]] = [[None] * len(r["shapes"]) for r in ok]
 
     def normal(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        G = np.zeros((n, len(letters), len(letters)))
-        b = np.zeros((n, len(letters)))
-        phi = 0.0
-        for j, (r, T) in enumerate(zip(ok, maps, strict=True)):
-            ei = T @ np.exp(theta)
-            law = PiecewiseLaw.linear(np.linspace(0.0, length, T.shape[0] + 1), ei)
-            rod = Rod(length=length, bending=(law, law), torsion=LinearLaw(float(ei.mean())))
-            for k, sh in enumerate(r["shapes"]):
-                sol, jac = planar_sensitivity(rod, sh["force"], sh["moment"],
-                                              np.asarray(sh["s"], float),
-                                              initial=states[j][k])
-                states[j][k] = sol
-                res = ((sol.positions - np.asarray(sh["points"], float)) / length).ravel()
-                J = (jac.reshape(-1, T.shape[0]) / length) @ T
-                G[j] += J.T @ J
-                b[j] -= J.T @ res
-                phi += float(res @ res)
-        return G, b, phi
+        return _joint_normal(ok, maps, theta, length, states)
 
     G, b, phi = normal(theta)
     iterations = 0
@@ -851,6 +832,81 @@ def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
         if np.max(np.abs(step)) < xtol:
             break
     stations = max(sum(len(sh["s"]) for r in ok for sh in r["shapes"]), 1)
+    out = _joint_table(theta, G, b, maps, letters, level)
+    for letter, row in first.types.items():
+        out.setdefault(letter, dict(row))
+    return PooledTypes(types=out, n_sequences=n, level=level,
+                       method=f"joint output-error fit: one EI per letter through the forward "
+                              f"solver over every training sequence's calibration centerlines "
+                              f"(Gauss-Newton, {iterations} iteration(s), station RMS misfit "
+                              f"{math.sqrt(phi / stations):.3g} L); jackknife over sequences, "
+                              "Student t, log scale")
+
+
+def _typed_normal(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
+                  sequences: Sequence[str], letters: Sequence[str], length: float,
+                  clamp_cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per sequence, the weighted normal equations of the letters' compliances (its cells'
+    moment design mapped to the letters), the cells per letter, and which letters each
+    sequence has."""
+    from rodlaw.estimators.cells import moment_design
+
+    n, p = len(sequences), len(letters)
+    G = np.zeros((n, p, p))
+    b = np.zeros((n, p))
+    cells = np.zeros(p)
+    present = np.zeros((n, p), dtype=bool)
+    for j, (loads, seq) in enumerate(zip(samples_by_sequence, sequences, strict=True)):
+        m = len(seq)
+        edges = np.linspace(0.0, float(length), m + 1)
+        T = np.zeros((m, p))
+        T[np.arange(m), [letters.index(c) for c in seq]] = 1.0
+        cells += T.sum(axis=0)
+        present[j] = T.sum(axis=0) > 0
+        for smp in loads:
+            s, k = np.asarray(smp["s"], float), np.asarray(smp["kappa"], float)
+            q, w = np.asarray(smp["moment"], float), np.asarray(smp["weight"], float)
+            keep = s >= clamp_cells * float(length) / m
+            A = (moment_design(s, q, None, edges) @ T)[keep]
+            G[j] += A.T @ (A * w[keep][:, None])
+            b[j] += A.T @ (w[keep] * k[keep])
+    return G, b, cells, present
+
+
+def _joint_normal(ok: Sequence[Mapping[str, Any]], maps: Sequence[np.ndarray],
+                  theta: np.ndarray, length: float, states: list[list[Any]]
+                  ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Per sequence, the Gauss-Newton normal equations ``G_j``, ``b_j`` of the letters' log
+    EI ``theta`` (the exact Jacobians mapped through each sequence's 0/1 map ``maps[j]``), and
+    the total squared misfit; ``states`` warm-starts each solve (updated)."""
+    from rodlaw.rod import LinearLaw, PiecewiseLaw, Rod, planar_sensitivity
+
+    n, p = len(ok), theta.size
+    G = np.zeros((n, p, p))
+    b = np.zeros((n, p))
+    phi = 0.0
+    for j, (r, T) in enumerate(zip(ok, maps, strict=True)):
+        ei = T @ np.exp(theta)
+        law = PiecewiseLaw.linear(np.linspace(0.0, length, T.shape[0] + 1), ei)
+        rod = Rod(length=length, bending=(law, law), torsion=LinearLaw(float(ei.mean())))
+        for k, sh in enumerate(r["shapes"]):
+            sol, jac = planar_sensitivity(rod, sh["force"], sh["moment"],
+                                          np.asarray(sh["s"], float), initial=states[j][k])
+            states[j][k] = sol
+            res = ((sol.positions - np.asarray(sh["points"], float)) / length).ravel()
+            J = (jac.reshape(-1, T.shape[0]) / length) @ T
+            G[j] += J.T @ J
+            b[j] -= J.T @ res
+            phi += float(res @ res)
+    return G, b, phi
+
+
+def _joint_table(theta: np.ndarray, G: np.ndarray, b: np.ndarray,
+                 maps: Sequence[np.ndarray], letters: Sequence[str], level: float
+                 ) -> dict[str, dict[str, Any]]:
+    """The pooled letters' table at the optimum ``theta``: EI with the jackknife band over
+    sequences (each left out by one Gauss-Newton step from the optimum)."""
+    n = len(maps)
     Gs, bs = G.sum(axis=0), b.sum(axis=0)
     loo = np.full((n, len(letters)), np.nan)
     present = np.array([T.sum(axis=0) > 0 for T in maps])
@@ -870,14 +926,7 @@ def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
                        "band": [ei * math.exp(-z * se[k]), ei * math.exp(z * se[k])]
                        if nk > 1 else [None, None],
                        "n_cells": int(sum(T[:, k].sum() for T in maps)), "n_sequences": nk}
-    for letter, row in first.types.items():
-        out.setdefault(letter, dict(row))
-    return PooledTypes(types=out, n_sequences=n, level=level,
-                       method=f"joint output-error fit: one EI per letter through the forward "
-                              f"solver over every training sequence's calibration centerlines "
-                              f"(Gauss-Newton, {iterations} iteration(s), station RMS misfit "
-                              f"{math.sqrt(phi / stations):.3g} L); jackknife over sequences, "
-                              "Student t, log scale")
+    return out
 
 
 def pool_types(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
@@ -912,31 +961,13 @@ def pool_types(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
     ValueError
         Mismatched inputs, or no letter identified.
     """
-    from rodlaw.estimators.cells import moment_design
-
     if len(samples_by_sequence) != len(sequences) or not sequences:
         raise ValueError(f"samples_by_sequence has {len(samples_by_sequence)} entries for "
                          f"{len(sequences)} sequences: give one (non-empty) list per sequence")
     letters = sorted({c for s in sequences for c in s})
     n = len(sequences)
-    G = np.zeros((n, len(letters), len(letters)))
-    b = np.zeros((n, len(letters)))
-    cells = np.zeros(len(letters))
-    present = np.zeros((n, len(letters)), dtype=bool)
-    for j, (loads, seq) in enumerate(zip(samples_by_sequence, sequences, strict=True)):
-        m = len(seq)
-        edges = np.linspace(0.0, float(length), m + 1)
-        T = np.zeros((m, len(letters)))
-        T[np.arange(m), [letters.index(c) for c in seq]] = 1.0
-        cells += T.sum(axis=0)
-        present[j] = T.sum(axis=0) > 0
-        for smp in loads:
-            s, k = np.asarray(smp["s"], float), np.asarray(smp["kappa"], float)
-            q, w = np.asarray(smp["moment"], float), np.asarray(smp["weight"], float)
-            keep = s >= clamp_cells * float(length) / m
-            A = (moment_design(s, q, None, edges) @ T)[keep]
-            G[j] += A.T @ (A * w[keep][:, None])
-            b[j] += A.T @ (w[keep] * k[keep])
+    G, b, cells, present = _typed_normal(samples_by_sequence, sequences, letters, length,
+                                         clamp_cells)
     Gs, bs = G.sum(axis=0), b.sum(axis=0)
     ident = np.diag(Gs) > 1e-12 * max(float(np.max(np.diag(Gs))), 1e-300)
     idx = np.flatnonzero(ident)
