@@ -216,3 +216,42 @@ def test_joint_pooling(finished: tuple[Library, list[dict[str, Any]]]) -> None:
         assert 0 < row["centerline_rms_error"] < JOINT_HOLDOUT_TOL
     with pytest.raises(ValueError, match="no finished sequence"):
         pool_joint([{"status": "failed"}], length=10.0)
+
+
+# ------------------------------------------------------------------ a new sequence's shape
+def test_predict_sequence_with_a_pooled_table_and_the_estimate_command(tmp_path):
+    import io
+    import json as _json
+
+    from rodlaw.rod import LinearLaw, PiecewiseLaw, Rod, solve_forward
+    from rodlaw.study.cli import main
+    from rodlaw.study.library import predict_sequence
+
+    doc = {"types": {"A": {"stiffness_at_zero": 0.9}, "B": {"stiffness_at_zero": 1.5}},
+           "library": {"scene": {"lattice": {"cells": 6, "spacing": 2.0}}}}
+    seq = "ABBAAB"
+    sol = predict_sequence(doc, seq, (0.0, 0.01, 0.0))  # length from the library: 12
+    ei = np.array([0.9 if c == "A" else 1.5 for c in seq])
+    edges = np.linspace(0.0, 12.0, 7)
+    law = PiecewiseLaw.linear(edges, ei)
+    ref = solve_forward(Rod(12.0, (law, law), LinearLaw(1.0)), force=(0.0, 0.01, 0.0),
+                        stations=edges, rtol=1e-11, atol=1e-13)
+    np.testing.assert_allclose(sol.positions, ref.positions, rtol=0, atol=1e-8)
+    with pytest.raises(ValueError, match="'C'"):
+        predict_sequence(doc, "ABC", (0.0, 0.01, 0.0))
+    with pytest.raises(ValueError, match="length"):
+        predict_sequence(doc["types"], seq, (0.0, 0.01, 0.0))  # a bare table needs a length
+    path = tmp_path / "library.json"
+    path.write_text(_json.dumps(doc))
+    out = io.StringIO()
+    code = main(["estimate", "--types", str(path), "--sequence", seq, "--force", "0,0.01,0",
+                 "--out", str(tmp_path / "p"), "--json"], out=out)
+    assert code == 0
+    res = _json.loads(out.getvalue())
+    np.testing.assert_allclose(res["tip_position"], sol.positions[-1], rtol=0, atol=1e-12)
+    table = np.loadtxt(tmp_path / "p" / "prediction.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(table[:, 1:], sol.positions, rtol=0, atol=1e-12)
+    out = io.StringIO()
+    assert main(["estimate", "--types", str(path), "--force", "0,0.01,0", "--json"],
+                out=out) == 1  # --sequence missing: named
+    assert _json.loads(out.getvalue())["parameter"] == "--sequence"

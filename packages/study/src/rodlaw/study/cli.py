@@ -498,8 +498,13 @@ def _add_estimate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "estimate", help="a law from your own measured centerline (loaded at its tip only)",
         description=_ESTIMATE_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--shape", metavar="FILE", required=True,
+    p.add_argument("--shape", metavar="FILE", default=None,
                    help="measured centerline: .csv/.txt/.dat, .npz, or .vtu/.vtk/.vtp")
+    p.add_argument("--types", metavar="FILE", default=None,
+                   help="instead of --shape: a pooled per-letter law (a library.json of "
+                        "'rodlaw library'), with --sequence: predict that sequence's shape")
+    p.add_argument("--sequence", default=None,
+                   help="with --types: one letter per cell, clamp first")
     p.add_argument("--force", type=_vector("--force"), required=True,
                    help="dead tip force FX,FY,FZ in the file's frame")
     p.add_argument("--moment", type=_vector("--moment"), default=[0.0, 0.0, 0.0],
@@ -520,6 +525,55 @@ def _add_estimate(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_run_estimate)
 
 
+def _run_predict_sequence(args: argparse.Namespace, out: _Sink) -> int:
+    """``rodlaw estimate --types library.json --sequence SEQ --force ...``: the sequence's
+    shape with the pooled per-letter law (:func:`rodlaw.study.library.predict_sequence`)."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    if args.types is None or args.sequence is None or args.shape is not None:
+        raise BadInput("--types and --sequence go together, without --shape (predict a "
+                       "sequence with a pooled law)", "--types" if args.types is None
+                       else "--sequence" if args.sequence is None else "--shape")
+    try:
+        doc = json.loads(Path(args.types).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise BadInput(f"--types {args.types}: cannot read a JSON document ({exc})",
+                       "--types") from None
+    from rodlaw.study.library import predict_sequence
+
+    try:
+        sol = predict_sequence(doc, args.sequence, args.force, args.moment)
+    except ValueError as exc:
+        raise BadInput(f"--sequence/--types: {exc}", "--sequence") from None
+    except (RuntimeError, ArithmeticError) as exc:
+        raise BadInput(f"the rod could not predict this load: {exc}", "--force") from None
+    s, pts = np.asarray(sol.s, dtype=float), np.asarray(sol.positions, dtype=float)
+    res = {"sequence": args.sequence, "types": str(args.types), "force": list(args.force),
+           "moment": list(args.moment), "model": sol.model, "s": s.tolist(),
+           "positions": pts.tolist(), "tip_position": pts[-1].tolist()}
+    if args.out is not None:
+        from rodlaw.core import atomic_file
+
+        try:
+            check_output(args.out, name="--out", folder=True)
+        except ValueError as exc:
+            raise BadInput(str(exc), "--out") from None
+        folder = Path(args.out)
+        folder.mkdir(parents=True, exist_ok=True)
+        with atomic_file(folder / "prediction.csv") as tmp:
+            np.savetxt(tmp, np.column_stack([s, pts]), delimiter=",", header="s,x,y,z",
+                       comments="")
+        res["files"] = [str(folder / "prediction.csv")]
+    lines = [f"sequence     {args.sequence} ({len(args.sequence)} cells, pooled law "
+             f"{args.types})",
+             f"tip          ({', '.join(f'{v:.6g}' for v in pts[-1])}), model {sol.model}"]
+    _emit(res, args.json, out, lines)
+    return EXIT_OK
+
+
 #: The curvature methods of the inverse (rodlaw.rod.curvature: METHODS and the filters
 #: registered by rodlaw.rod.inverse; a test keeps the two in step).
 def curvature_methods() -> tuple[str, ...]:
@@ -531,6 +585,13 @@ def curvature_methods() -> tuple[str, ...]:
 
 
 def _run_estimate(args: argparse.Namespace, out: _Sink) -> int:
+    if args.types is not None or args.sequence is not None:
+        return _run_predict_sequence(args, out)
+    if args.shape is None:
+        raise BadInput("--shape is required: rodlaw estimate needs --shape FILE (a measured "
+                       "centerline), or "
+                       "--types library.json with --sequence SEQ (a sequence's predicted "
+                       "shape)", "--shape")
     methods = curvature_methods()
     if args.method not in methods:
         raise BadInput(f"--method must be one of {', '.join(methods)} (the curvature "

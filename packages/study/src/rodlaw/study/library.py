@@ -1054,6 +1054,67 @@ def predict_holdout(pooled: PooledTypes | Mapping[str, Any], record: Mapping[str
     return rows
 
 
+def predict_sequence(table: PooledTypes | Mapping[str, Any], sequence: str, force: Any,
+                     moment: Any = (0.0, 0.0, 0.0), *, length: float | None = None,
+                     stations: Any = None) -> Any:
+    """The shape of a new sequence under a dead tip load, with a pooled per-letter law.
+
+    Parameters
+    ----------
+    table : PooledTypes, or a ``library.json`` document (its ``types``; the length from its
+        ``library.scene.lattice``), or a ``{letter: {"stiffness_at_zero": EI}}`` table
+    sequence : str
+        One letter per cell, clamp first; every letter must be in the table.
+    force, moment : array_like of shape (3,)
+        Dead tip force (force units) and moment (force x length).
+    length : float > 0, optional
+        Rod length L (length units; equal cells). Default: the library's ``cells x spacing``
+        (needed for a bare table).
+    stations : array_like, optional
+        Arc lengths to return (default: the cell edges).
+
+    Returns
+    -------
+    rodlaw.rod.RodSolution
+        The forward solve of the rod whose cells have their letter's pooled EI
+        (:class:`rodlaw.rod.PiecewiseLaw`).
+
+    Raises
+    ------
+    ValueError
+        An empty sequence, a letter without a pooled stiffness (named), no usable length.
+    """
+    from rodlaw.rod import LinearLaw, PiecewiseLaw, Rod, solve_forward
+
+    from .pipeline import ROD_ATOL, ROD_RTOL
+
+    if isinstance(table, PooledTypes):
+        types: Mapping[str, Any] = table.types
+    elif isinstance(table, Mapping) and isinstance(table.get("types"), Mapping):
+        types = table["types"]
+        if length is None:
+            lat = ((table.get("library") or {}).get("scene") or {}).get("lattice") or {}
+            if "cells" in lat:
+                length = float(lat["cells"]) * float(lat.get("spacing", 1.0))
+    elif isinstance(table, Mapping):
+        types = table
+    else:
+        raise ValueError(f"table must be a PooledTypes, a library.json document or a letter "
+                         f"table, got {type(table).__name__}")
+    if not isinstance(sequence, str) or not sequence:
+        raise ValueError(f"sequence must be a non-empty string of letters, got {sequence!r}")
+    if length is None or not (isinstance(length, int | float) and math.isfinite(length)
+                              and length > 0):
+        raise ValueError(f"length must be a finite number > 0 (the rod's length), got "
+                         f"{length!r}")
+    ei = PooledTypes(types=dict(types), method="", n_sequences=0).stiffness(sequence)
+    edges = np.linspace(0.0, float(length), ei.size + 1)
+    law = PiecewiseLaw.linear(edges, ei)
+    rod = Rod(length=float(length), bending=(law, law), torsion=LinearLaw(float(np.mean(ei))))
+    return solve_forward(rod, force=force, moment=moment, rtol=ROD_RTOL, atol=ROD_ATOL,
+                         stations=edges if stations is None else stations)
+
+
 def reference_stiffness(spec: Mapping[str, Any]) -> float:
     """The homogeneous lattice's interior section law EI (factor 1; force x length^2): the
     truth of letter t is ``types[t] * reference_stiffness`` (DESIGN.md's
