@@ -24,16 +24,16 @@ fix the size as :func:`rodlaw.estimators.service.pinned_options` names it): sinu
 ``n_terms``, polynomial ``degree`` (1, 3, 5), spline ``n_knots``, ridge ``alpha``,
 stiffness-field ``alpha``, tensor ``n_kappa`` (its ``n_s`` by CV).
 
-Errors (the study's definitions of issue 16, :func:`against_curve`):
+Errors (the study's, :func:`rodlaw.study.section_law.against_curve`):
 
 * ``law_error_vs_curve``: RMS over the curve's points inside the law's fitted curvature range
   of (law moment - curve moment), over the curve's moment range there (a law along s: its
   mean over the interior cells, the curve's cuts);
 * on ``kink`` also the limit error ``|limit_moment / M* - 1|``, ``limit_moment`` the law's
   first maximum on its fitted range widened to where a kink just beyond the data continues it
-  (:func:`kink_range`). A law with no maximum in reach has no such error: its row is
-  ``status = "failed"`` with an empty error and the verdict ``fail`` (the kink is not
-  represented).
+  (:func:`rodlaw.study.section_law.kink_range`). A law with no maximum in reach has no such
+  error: its row is ``status = "failed"`` with an empty error and the verdict ``fail`` (the
+  kink is not represented).
 
 Time: the estimation from the measured centerlines (inverse of every load and the fit), median
 of repeats after a warm-up, min-max spread (:func:`rodlaw.bench.core.measure`); the error
@@ -86,8 +86,8 @@ from .rod import Clock, join_notes, sci
 
 __all__ = ["EXTRAPOLATION_CASE", "EXTRAPOLATION_FACTOR", "FAMILY", "LAW_LIMIT", "LIMIT_LIMIT",
            "MAP_NOISES", "METHODS", "QUICK_CELLS", "SCENES", "NonlinearEstimate",
-           "NonlinearProblem", "against_curve", "chart", "estimate", "evaluate",
-           "extrapolate", "extrapolation_verdict", "kink_range", "law_verdict", "map_tasks",
+           "NonlinearProblem", "chart", "estimate", "evaluate",
+           "extrapolate", "extrapolation_verdict", "law_verdict", "map_tasks",
            "measured_shapes", "problem", "summary_lines", "sweep_map", "sweep_method",
            "tasks"]
 
@@ -351,72 +351,9 @@ def _clamp_trimmed(samples: Any, s_min: float) -> Any:
                                            for k in ("s", "kappa", "moment", "weight")})
 
 
-def kink_range(law: Any, lo: float, hi: float) -> tuple[float, float]:
-    """The curvature range where a law's limit moment is looked for (the study's definition).
-
-    Its fitted range ``[lo, hi]`` (1 / length), widened to where a kink just beyond the data
-    continues it (``natural`` of :class:`rodlaw.estimators.law.FittedLaw`, which keeps a
-    maximum just beyond its data; a law along s: the widest of its sections').
-    """
-    parts = [law, *getattr(law, "laws", ())]
-    base = getattr(law, "base", None)
-    if base is not None:
-        parts.append(base)
-    ranges = [tuple(q.natural) for q in parts if hasattr(q, "natural")]
-    return (min([lo, *(r[0] for r in ranges)]), max([hi, *(r[1] for r in ranges)]))
-
-
-def against_curve(law: Any, fitted: Sequence[float], kappa: NDArray[np.float64],
-                  moment: NDArray[np.float64], *, cells: int, spacing: float, margin: int
-                  ) -> dict[str, float | None]:
-    """A law against the lattice's section-law curve (the study's definitions of issue 16).
-
-    Parameters
-    ----------
-    law : Law
-        A homogeneous law, or a law along s (``rodlaw.rod.is_field_law``).
-    fitted : (float, float)
-        The law's fitted curvature range (1 / length).
-    kappa, moment : ndarray
-        The curve (``reference.section_law_curve``; 1 / length, force x length).
-    cells, spacing, margin : int, float, int
-        The lattice's cells, spacing, and the curve's interior margin (a law along s is
-        averaged over the midpoints of the interior cells ``margin .. cells - margin - 1``).
-
-    Returns
-    -------
-    dict
-        ``limit_moment`` (the law's first maximum on :func:`kink_range`, force x length; None:
-        monotone there) and ``law_error_vs_curve`` (RMS over the curve points inside the
-        fitted range of law minus curve, over the curve's moment range there, 0 included;
-        None with fewer than two such points).
-    """
-    from rodlaw.rod import is_field_law, limit_moment
-
-    lo, hi = float(fitted[0]), float(fitted[1])
-    lm = limit_moment(law, kink_range(law, lo, hi))
-    out: dict[str, float | None] = {"limit_moment": None, "law_error_vs_curve": None}
-    if lm is not None and lm.positive is not None:
-        out["limit_moment"] = float(lm.positive)
-    k, m = np.asarray(kappa, dtype=float), np.asarray(moment, dtype=float)
-    inside = (k >= max(lo, 0.0)) & (k <= hi)
-    if np.count_nonzero(inside) < 2:
-        return out
-    k, m = k[inside], m[inside]
-    if is_field_law(law):
-        s = (np.arange(margin, cells - margin) + 0.5) * spacing
-        pred = np.mean([np.asarray(law.moment(k, np.full(k.shape, si)), float) for si in s],
-                       axis=0)
-    else:
-        pred = np.asarray(law.moment(k), dtype=float)
-    span = float(np.ptp(np.concatenate([[0.0], m])))
-    out["law_error_vs_curve"] = (float(np.sqrt(np.mean((pred - m) ** 2))) / span
-                                 if span > 0 else None)
-    return out
-
-
 def evaluate(p: NonlinearProblem, est: NonlinearEstimate) -> dict[str, Any]:
-    """The law's errors against the lattice's curve.
+    """The law's errors against the lattice's curve
+    (:func:`rodlaw.study.section_law.against_curve`).
 
     Returns
     -------
@@ -425,6 +362,8 @@ def evaluate(p: NonlinearProblem, est: NonlinearEstimate) -> dict[str, Any]:
         ``limit_error`` (``|limit_moment / M* - 1|``; None without a lattice limit or a law
         limit) and ``verdict`` (:func:`law_verdict`).
     """
+    from rodlaw.study.section_law import against_curve
+
     ev = against_curve(est.law, est.fitted_range, p.curve_kappa, p.curve_moment,
                        cells=p.cells, spacing=p.spacing, margin=p.margin)
     lm = ev["limit_moment"]

@@ -1385,51 +1385,14 @@ def _add_per_axis(cal: Calibration, fitted: dict[str, dict[str, Any]],
 
 def _against_curve(law: Any, fitted: Sequence[float], curve: Mapping[str, Any],
                    cal: Calibration) -> dict[str, Any]:
-    """An estimator's law against the lattice's ``reference.section_law_curve``:
-    ``limit_moment`` (the law's first maximum of the moment on its fitted range, force x
-    length; None: monotone there) with ``limit_curvature``, and ``law_error_vs_curve``, the
-    RMS over the curve's points inside the fitted range of the law's moment minus the
-    curve's, over the curve's moment range there (a law along s: its mean over the interior
-    cells, the curve's cuts)."""
-    from rodlaw.rod import is_field_law, limit_moment
+    """An estimator's law against the lattice's ``reference.section_law_curve``
+    (:func:`rodlaw.study.section_law.against_curve` on this lattice's cells)."""
+    from .section_law import against_curve
 
-    lo, hi = float(fitted[0]), float(fitted[1])
-    lm = limit_moment(law, _kink_range(law, lo, hi))
-    out: dict[str, Any] = {"limit_moment": None, "limit_curvature": None,
-                           "law_error_vs_curve": None}
-    if lm is not None and lm.positive is not None:
-        out.update(limit_moment=float(lm.positive), limit_curvature=float(lm.kappa_positive))
-    k = np.asarray(curve.get("kappa") or [], dtype=float)
-    m = np.asarray(curve.get("moment") or [], dtype=float)
-    inside = (k >= max(lo, 0.0)) & (k <= hi)
-    if np.count_nonzero(inside) < 2:
-        return out
-    k, m = k[inside], m[inside]
-    if is_field_law(law):
-        cells = cal.scene.lattice.cells
-        margin = int(curve.get("margin") or max(2, cells // 5))
-        h = cal.scene.lattice.spacing
-        s = (np.arange(margin, cells - margin) + 0.5) * h
-        pred = np.mean([np.asarray(law.moment(k, np.full(k.shape, si)), float) for si in s],
-                       axis=0)
-    else:
-        pred = np.asarray(law.moment(k), dtype=float)
-    span = float(np.ptp(np.concatenate([[0.0], m])))
-    out["law_error_vs_curve"] = (float(np.sqrt(np.mean((pred - m) ** 2))) / span
-                                 if span > 0 else None)
-    return out
-
-
-def _kink_range(law: Any, lo: float, hi: float) -> tuple[float, float]:
-    """The curvature range where a law's limit moment is looked for: its fitted range, widened
-    to where a kink just beyond the data continues it (``natural`` of
-    :class:`rodlaw.estimators.law.FittedLaw`; a law along s: the widest of its sections')."""
-    parts = [law, *getattr(law, "laws", ())]
-    base = getattr(law, "base", None)
-    if base is not None:
-        parts.append(base)
-    ranges = [tuple(p.natural) for p in parts if hasattr(p, "natural")]
-    return (min([lo, *(r[0] for r in ranges)]), max([hi, *(r[1] for r in ranges)]))
+    cells = cal.scene.lattice.cells
+    return against_curve(law, fitted, curve.get("kappa") or [], curve.get("moment") or [],
+                         cells=cells, spacing=cal.scene.lattice.spacing,
+                         margin=int(curve.get("margin") or max(2, cells // 5)))
 
 
 def _stiffness_matrix(cal: Calibration) -> dict[str, Any] | None:

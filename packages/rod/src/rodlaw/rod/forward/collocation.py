@@ -346,18 +346,7 @@ def _limit_probe(sys_: _System, k0: float
     """``at_limit`` of :func:`_continuation`: the :class:`MomentLimitError` of a state at the
     law's limit (:func:`_moment_limit`), else None."""
     def probe(lam: float, state: np.ndarray) -> CollocationError | None:
-        exc = CollocationError("the continuation stalls")
-        exc.load_factor = lam
-        exc.state = state  # type: ignore[attr-defined]
-        found = _moment_limit(sys_, exc, k0)
-        if found is not None and found.pure:  # exact: the factor at which the limit is met
-            lam_star = abs(found.limit_moment / found.demanded_moment)
-            found = MomentLimitError(
-                _limit_message(found.limit_moment, found.demanded_moment, lam_star, found.s,
-                               True), limit_moment=found.limit_moment,
-                demanded_moment=found.demanded_moment, load_factor=lam_star, s=found.s,
-                pure=True)
-        return found
+        return _moment_limit(sys_, lam, state, k0)
 
     return probe
 
@@ -367,11 +356,12 @@ def _limit_probe(sys_: _System, k0: float
 _LIMIT_DOUBLINGS = 8
 
 
-def _moment_limit(sys_: _System, exc: CollocationError, k0: float
+def _moment_limit(sys_: _System, lam: float | None, state: np.ndarray | None, k0: float
                   ) -> MomentLimitError | None:
-    """The :class:`MomentLimitError` a stalled continuation amounts to, or None (another
-    stall). ``k0``: the smallest stiffness at zero curvature over s (force x length^2)."""
-    lam, state = exc.load_factor, getattr(exc, "state", None)
+    """The :class:`MomentLimitError` a continuation stalled at load factor ``lam`` in the
+    converged ``state`` amounts to, or None (another stall). ``k0``: the smallest stiffness at
+    zero curvature over s (force x length^2). A pure tip moment is exact: its load factor is
+    the one at which the limit is met, ``|limit / M|``."""
     if lam is None or state is None:
         return None
     fx, fy = float(sys_.force[0]), float(sys_.force[1])
@@ -398,6 +388,7 @@ def _moment_limit(sys_: _System, exc: CollocationError, k0: float
         if not abs(mz) > abs(lim[i]):
             return None
         where = None if np.all(lim == lim[i]) else float(s[i])
+        lam = abs(float(lim[i]) / mz)  # exact: every section carries the tip moment
         return MomentLimitError(_limit_message(float(lim[i]), mz, lam, where, True),
                                 limit_moment=float(lim[i]), demanded_moment=mz,
                                 load_factor=lam, s=where, pure=True)
@@ -563,7 +554,7 @@ def solve_collocation(law: Law, length: float, force: Any, moment_z: float, *,
         except MomentLimitError:
             raise
         except CollocationError as exc:
-            limit = _moment_limit(sys_, exc, k0)
+            limit = _moment_limit(sys_, exc.load_factor, getattr(exc, "state", None), k0)
             if limit is None:
                 raise
             raise limit from exc
@@ -872,7 +863,8 @@ def _solve_field(law: Any, L: float, f: np.ndarray, mz: float, follower: bool, t
         except MomentLimitError:
             raise
         except CollocationError as exc:
-            limit = _moment_limit(sys_, exc, float(lo))
+            limit = _moment_limit(sys_, exc.load_factor, getattr(exc, "state", None),
+                                  float(lo))
             if limit is None:
                 raise
             raise limit from exc
