@@ -1,6 +1,7 @@
 """The ``nonlinear`` bench family (rodlaw.bench.nonlinear): its quick variant end to end.
 
-The quick variant runs every built-in family on the ``stiffening`` and ``kink`` scenes at
+The quick variant runs every built-in family on the ``stiffening``, ``softening`` and ``kink``
+scenes at
 :data:`~rodlaw.bench.nonlinear.QUICK_CELLS` cells (the knob sweep at noise 0 and the stability
 map at noise 0 and 1e-3 h), about 6 s on 2 cores. What is asserted is what the families do
 there, measured: polynomial keeps the kink's maximum (its rod reports the limit under a moment
@@ -50,7 +51,8 @@ def test_registered_like_the_other_families() -> None:
 def test_rows_for_every_family_and_case(quick: dict[str, Any]) -> None:
     rows = quick["rows"]
     assert rows and {r["family"] for r in rows} == {"nonlinear"}
-    cases = ["stiffening (law vs curve)", "kink (law vs curve)", "kink (limit moment)",
+    cases = ["stiffening (law vs curve)", "softening (law vs curve)", "kink (law vs curve)",
+             "kink (limit moment)", "map: softening, noise 1e-3 h (law vs curve)",
              "map: stiffening, noise 1e-3 h (law vs curve)",
              "map: kink, noise 1e-3 h (limit moment)", nonlinear.EXTRAPOLATION_CASE]
     for method in nonlinear.METHODS:
@@ -95,9 +97,10 @@ def test_law_verdicts_follow_the_stated_criteria(quick: dict[str, Any]) -> None:
     for r in rows:
         if r["status"] != "ok" or r["case"] == nonlinear.EXTRAPOLATION_CASE:
             continue
-        bound = (nonlinear.LAW_LIMIT if r["case"].endswith("(law vs curve)")
-                 and "stiffening" in r["case"] else nonlinear.LIMIT_LIMIT)
-        if "stiffening" in r["case"] or r["case"].endswith("(limit moment)"):
+        law_scored = any(n in r["case"] for n in ("stiffening", "softening"))
+        bound = (nonlinear.LAW_LIMIT if r["case"].endswith("(law vs curve)") and law_scored
+                 else nonlinear.LIMIT_LIMIT)
+        if law_scored or r["case"].endswith("(limit moment)"):
             want = "pass" if r["error"] <= bound else "fail"
             assert r["note"].startswith(f"verdict: {want}"), r
     poly = _one(rows, "polynomial", "kink (limit moment)", "CV")
@@ -106,6 +109,7 @@ def test_law_verdicts_follow_the_stated_criteria(quick: dict[str, Any]) -> None:
     assert linear["status"] == "failed" and "no limit moment in reach" in linear["note"]
     assert nonlinear.law_verdict("kink", 0.0, None) == "fail"
     assert nonlinear.law_verdict("stiffening", 1e-3, None) == "pass"
+    assert nonlinear.law_verdict("softening", 6e-3, None) == "fail"
     assert nonlinear.law_verdict("stiffening", 1e-3, None, raised=True) == "loud"
     assert [nonlinear.extrapolation_verdict(o) for o in ("limit", "shape", "error")] == [
         "pass", "fail", "loud"]

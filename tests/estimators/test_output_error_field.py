@@ -126,8 +126,16 @@ def test_typed_cells_are_not_chosen_where_the_truth_is_not_typed():
     ({"model": "typed"}, "needs cell_types"),
     ({"model": "cells"}, "model must be"),
     ({"cell_types": "AB"}, "one label per cell"),
-    ({"cell_types": "A" * 10, "model": "typed"}, "needs cell_types with two or more"),
+    ({"cell_types": "A" * 10, "model": "typed+clamp"}, "needs cell_types"),
 ])
 def test_typed_cells_bad_input(kw, match):
     with pytest.raises(ValueError, match=match):
         fit_output_error_field(_shapes(np.ones(10)), LOADS, n_cells=10, length=L, **kw)
+
+
+def test_typed_with_one_label_is_the_uniform_fit():
+    """A sequence of one letter (a library's homopolymer): ``model="typed"`` fits one EI."""
+    fit = fit_output_error_field(_shapes(np.full(10, 1.3)), LOADS, n_cells=10, length=L,
+                                 cell_types="A" * 10, model="typed")
+    assert fit.model == "typed" and fit.effective_parameters == pytest.approx(1.0)
+    np.testing.assert_allclose(fit.stiffness, 1.3, rtol=1e-6)

@@ -75,8 +75,15 @@ def finished() -> tuple[Library, list[dict[str, Any]]]:
     (lambda d: d["sequences"].update(types={"A": -1.0}), r"\[sequences\] types.A must be"),
     (lambda d: d["sequences"].update(holdout=1.0), r"\[sequences\] holdout must be a fraction"),
     (lambda d: d["sequences"].update(count=0), r"\[sequences\] count must be an integer >= 1"),
-    (lambda d: d["sequences"].update(length=12), r"\[sequences\] length must equal"),
-    (lambda d: d["sequences"].update(alphabet="ACGU"), r"alphabet has 'U'"),
+    (lambda d: d["sequences"].update(length=12), r"\[sequences\] length must be 10 \(one "
+     r"letter per cell"),
+    (lambda d: d["sequences"].update(alphabet="ACGU"), r"alphabet 'ACGU' makes type\(s\) 'U'"),
+    (lambda d: d["sequences"].update(steps="trinucleotide"),
+     r"\[sequences\] steps must be one of 'cell', 'dinucleotide'"),
+    (lambda d: d["sequences"].update(steps="dinucleotide"),
+     r"types keys must be letter pairs"),
+    (lambda d: d["sequences"].update(steps="dinucleotide", types={"AA": 1.0, "AC": 1.1}),
+     r"alphabet 'ACGT' makes type\(s\) 'AG', 'AT', 'CA'"),
     (lambda d: d["sequences"].update(list=["A" * 10]), r"exactly one of count.*list"),
     (lambda d: (d["sequences"].pop("count"), d["sequences"].pop("alphabet"),
                 d["sequences"].update(list=["ACGTACGTAC", "ACGT"])),
@@ -255,3 +262,65 @@ def test_predict_sequence_with_a_pooled_table_and_the_estimate_command(tmp_path)
     assert main(["estimate", "--types", str(path), "--force", "0,0.01,0", "--json"],
                 out=out) == 1  # --sequence missing: named
     assert _json.loads(out.getvalue())["parameter"] == "--sequence"
+
+
+# ------------------------------------------------------------------ dinucleotide steps
+#: Four step types over the alphabet "AC" (cgDNA's per-dinucleotide stiffness, in miniature).
+STEPS = {"AA": 0.7, "AC": 1.2, "CA": 0.9, "CC": 1.3}
+DINUC: dict[str, Any] = {
+    "name": "dinuc",
+    "scene": {"lattice": {"cells": 8, "section": [2, 2]},
+              "calibration": [{"force": [0.0, 0.004, 0.0]}],
+              "validation": [{"force": [-0.001, 0.003, 0.0], "moment": [0.0, 0.0, 0.01]}]},
+    "sequences": {"count": 12, "alphabet": "AC", "seed": 0, "types": STEPS,
+                  "holdout": 0.25, "steps": "dinucleotide"},
+}
+#: Measured with seeds 0-2: the largest |ratio error| 0.94 %, held-out RMS 4.9e-4 L.
+STEP_RATIO_TOL = 0.02
+STEP_HOLDOUT_TOL = 1e-3
+
+
+def test_cell_types_of_steps() -> None:
+    from rodlaw.study.library import cell_types
+
+    assert cell_types("ACG") == ("A", "C", "G")
+    assert cell_types("ACG", "dinucleotide") == ("AC", "CG")
+    with pytest.raises(ValueError, match="steps must be one of"):
+        cell_types("ACG", "triplet")
+    with pytest.raises(ValueError, match="at least 2 letters"):
+        cell_types("A", "dinucleotide")
+
+
+def test_dinucleotide_library_pools_one_law_per_step() -> None:
+    from rodlaw.study.library import predict_sequence
+
+    lib = Library.from_dict(DINUC)
+    assert lib.steps == "dinucleotide" and len(lib.sequences[0]) == 9  # cells + 1 letters
+    spec = lib.task_spec()
+    recs = [run_sequence(spec, i, s) for i, s in enumerate(lib.sequences)]
+    assert all(r["status"] == "ok" for r in recs), [r["reason"] for r in recs]
+    rec = recs[0]
+    assert rec["cell_types"] == [rec["sequence"][i:i + 2] for i in range(8)]
+    assert set(rec["fit"]["types"]) == set(rec["cell_types"])
+    # the lattice's cells carry their step's factor (the ground truth, via a profile)
+    train, test = lib.split()
+    joint = pool_joint([recs[i] for i in train], length=lib.length)
+    table = truth_table(joint, lib.types, reference_stiffness(spec))
+    assert set(table) == set(STEPS)
+    for step, row in table.items():
+        assert abs(row["ratio_error"]) < STEP_RATIO_TOL, (step, row)
+    for i in test:
+        (row,) = predict_holdout(joint, recs[i], spec)
+        assert 0 < row["centerline_rms_error"] < STEP_HOLDOUT_TOL
+    # a new sequence: the steps come from the library document
+    doc = {"types": joint.types, "library": lib.to_dict()}
+    sol = predict_sequence(doc, "ACCA" * 2 + "A", (0.0, 0.004, 0.0))
+    assert sol.positions.shape == (9, 3)
+    with pytest.raises(ValueError, match="no stiffness for letter"):
+        predict_sequence(doc, "ACGA" * 2 + "A", (0.0, 0.004, 0.0))  # 'CG', 'GA': no steps
+    with pytest.raises(LibraryError, match=r"sequence 1 has step\(s\) 'AG'"):
+        Library.from_dict({**DINUC, "sequences": {"list": ["AAAAAAAAG"], "types": STEPS,
+                                                  "steps": "dinucleotide"}})
+    with pytest.raises(LibraryError, match="has 8 letters; each needs 9"):
+        Library.from_dict({**DINUC, "sequences": {"list": ["AAAAAAAA"], "types": STEPS,
+                                                  "steps": "dinucleotide"}})

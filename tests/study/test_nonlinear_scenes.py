@@ -1,6 +1,7 @@
 """The built-in nonlinear and 3-D scenes against issue 16's targets: ``stiffening`` (cubic
-springs that stiffen), ``kink`` (softening springs: a section law with a limit moment) and
-``rect3d`` (a 2x3 section bent about both axes and twisted, with frames).
+springs that stiffen), ``softening`` (cubic springs that soften, the limit beyond the loads),
+``kink`` (softening springs: a section law with a limit moment) and ``rect3d`` (a 2x3 section
+bent about both axes and twisted, with frames).
 
 Each study is computed once per module (:func:`compute_study`, no files). The lattice's own
 section law (``reference.section_law_curve``, traced by pure tip moments) is the ground truth
@@ -43,6 +44,11 @@ def stiffening() -> Any:
 
 
 @pytest.fixture(scope="module")
+def softening() -> Any:
+    return _study("softening")
+
+
+@pytest.fixture(scope="module")
 def kink() -> Any:
     return _study("kink")
 
@@ -68,6 +74,7 @@ def test_stiffening_laws_follow_the_lattice_and_the_selection_predicts(stiffenin
     # every family within 0.5% of the moment range (the clamp's layer left out: with it,
     # sinusoidal and ridge read the stiffer clamp as stiffening, 2.2% and 1.1%)
     assert m["scene"]["estimators"]["clamp_cells"] == 2
+    assert m["scene"]["estimators"]["tip_cells"] == 2
     for name, e in m["estimators"].items():
         assert e["law_error_vs_curve"] <= 5e-3, name
     assert m["estimators"]["polynomial"]["chosen"].startswith("degree=3")  # nonlinear kept
@@ -76,6 +83,30 @@ def test_stiffening_laws_follow_the_lattice_and_the_selection_predicts(stiffenin
     assert inside <= 5e-4  # 0.05% of L inside the calibrated range
     assert beyond <= 2e-3  # 0.2% of L on the shear 30% past it
     assert stiffening.metrics["converged"]
+
+
+def test_softening_laws_follow_the_lattice_and_the_selection_predicts(softening):
+    m = softening.metrics
+    curve = m["reference"]["section_law_curve"]
+    k, q = np.asarray(curve["kappa"]), np.asarray(curve["moment"])
+    top = m["estimators"]["polynomial"]["fitted_range"][1]
+    tangent = np.gradient(q, k)
+    assert np.interp(top, k, tangent) / tangent[0] <= 0.8  # softens by a fifth (measured 0.76)
+    lim = curve["limit_moment"]
+    assert lim is not None and lim > 1.3 * max(abs(ld["moment"][2])
+                                               for ld in m["scene"]["calibration"])
+    # every family within 0.5% of the moment range, the tip's layer left out (with it, the
+    # pure moment's spread of curvature at one moment reads as a plateau: sinusoidal 1.4%,
+    # ridge 0.55%)
+    assert m["scene"]["estimators"]["tip_cells"] == 2
+    for name, e in m["estimators"].items():
+        assert e["law_error_vs_curve"] <= 5e-3, name
+    assert m["output_error"]["family"] == "cubic"
+    inside, beyond = (r["centerline_rms_error"] for r in _selected_rows(m))
+    assert inside <= 5e-4 and beyond <= 2e-3  # the stiffening scene's targets
+    assert not any(r["extrapolated"] for r in
+                   m["estimators"]["polynomial"]["validation"][:1])  # the first is inside
+    assert m["converged"]
 
 
 def test_kink_limit_moment_of_the_laws_against_the_lattice(kink):

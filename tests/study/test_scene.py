@@ -80,7 +80,7 @@ def test_round_trip_through_to_dict() -> None:
     d = scene.to_dict()
     # the paper scene names DESIGN.md's four (the default list adds the laws along s)
     assert d["estimators"] == {"use": list(DEFAULT_ESTIMATORS[:4]), "odd": True,
-                                "clamp_cells": 0, "output_error": "auto",
+                                "clamp_cells": 0, "tip_cells": 0, "output_error": "auto",
                                 "output_error_field": "auto"}
     assert d["measurement"] == {"noise": 0.0, "seed": 0, "frames": False}
 

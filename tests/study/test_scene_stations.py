@@ -10,8 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rodlaw.core import json_ready
 from rodlaw.study import MeasurementSpec, Scene, SceneError, load_scene, run_study
 from rodlaw.study.pipeline import compute_study
+from rodlaw.study.report_md import render_report
 from rodlaw.study.scene import MIN_STATIONS, station_counts
 
 SCENE = """\
@@ -118,6 +120,11 @@ def test_fewer_stations_feed_the_inverse_only(tmp_path: Path) -> None:
     # with clamp_cells the samples of the first cells are left out: s = 3, 6, ..., 30
     trimmed = compute_study(replace(scene, clamp_cells=2))
     assert trimmed.metrics["estimators"]["polynomial"]["n_samples"] == 10
+    # with tip_cells too, those of the last cells: s = 3, 6, ..., 27
+    both = compute_study(replace(scene, clamp_cells=2, tip_cells=2))
+    assert both.metrics["estimators"]["polynomial"]["n_samples"] == 9
+    report = render_report(json_ready(both.metrics), rendered=False)
+    assert "samples within 2 cell(s) of the clamp and 2 of the tip left out" in report
 
 
 def test_study_with_fewer_stations_runs(tmp_path: Path) -> None:

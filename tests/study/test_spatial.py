@@ -185,3 +185,16 @@ def test_clamp_cells_range(tmp_path: Path) -> None:
     with pytest.raises(SceneError, match=r"clamp_cells must be an integer >= 0"):
         load_scene(write(tmp_path, "cm", text.format(c=-1)))
     assert load_scene(write(tmp_path, "c3", text.format(c=3))).clamp_cells == 3
+
+
+def test_tip_cells_range_and_window(tmp_path: Path) -> None:
+    text = "[lattice]\ncells = 8\nspacing = 0.5\n[[calibration]]\nforce = [0.0, 0.01, 0.0]\n" \
+           "[[validation]]\nforce = [0.0, 0.01, 0.0]\n[estimators]\nclamp_cells = {c}\n" \
+           "tip_cells = {t}\n"
+    with pytest.raises(SceneError, match=r"tip_cells must be in \[0, 1\] \(with clamp_cells = 2"):
+        load_scene(write(tmp_path, "t2", text.format(c=2, t=2)))
+    with pytest.raises(SceneError, match=r"tip_cells must be an integer >= 0"):
+        load_scene(write(tmp_path, "tm", text.format(c=0, t=-1)))
+    scene = load_scene(write(tmp_path, "t1", text.format(c=2, t=1)))
+    assert scene.tip_cells == 1 and scene.fit_window() == (1.0, 3.5)  # in length units
+    assert scene.to_dict()["estimators"]["tip_cells"] == 1

@@ -299,8 +299,11 @@ def run_library(library: Any, out: str | os.PathLike[str] | None = None, *,
     t = time.perf_counter()
     average = pool_fits(train_ok)
     pooled = pool_joint(train_ok, length=lib.length, start=average)
-    samples = pool_types([r["samples"] for r in train_ok], [r["sequence"] for r in train_ok],
-                         length=lib.length)
+    est = spec["scene"].get("estimators", {})
+    samples = pool_types([r["samples"] for r in train_ok],
+                         [r.get("cell_types") or r["sequence"] for r in train_ok],
+                         length=lib.length, clamp_cells=est.get("clamp_cells", 0),
+                         tip_cells=est.get("tip_cells", 0))
     ei_ref = reference_stiffness(spec)
     t_pool = time.perf_counter() - t
     t = time.perf_counter()
@@ -452,7 +455,8 @@ def _chart(doc: Mapping[str, Any], path: Path) -> None:
         ax.plot(x, [v["true_stiffness"] for _, v in rows], "k_", markersize=24,
                 label="truth: factor x EI_interior")
         ax.set_xticks(list(x), [k for k, _ in rows])
-        ax.set_xlabel("letter")
+        ax.set_xlabel("step (letter pair)" if doc["library"].get("steps") == "dinucleotide"
+                      else "letter")
         ax.set_ylabel("EI (force x length$^2$)")
         ax.set_title(f"{doc['library']['name']}: {doc['pooling']['n_sequences']} sequences "
                      "pooled")
@@ -471,12 +475,15 @@ def _fmt(v: Any, spec: str = ".4g") -> str:
 def _report(doc: Mapping[str, Any]) -> str:
     lib, tm = doc["library"], doc["timings"]
     hs = doc["holdout_summary"]
+    kind = "step" if lib.get("steps") == "dinucleotide" else "letter"
+    per = ("; one type per cell: the letter pair of its faces (dinucleotide steps)"
+           if kind == "step" else "")
     lines = [f"# Sequence library `{lib['name']}`", "",
-             f"{lib['count']} sequences of {lib['cells']} cells ({lib['origin']}); "
+             f"{lib['count']} sequences of {lib['cells']} cells ({lib['origin']}{per}); "
              f"{lib['train']} pooled, {lib['test']} held out (holdout = {lib['holdout']:g}, "
              f"seed {lib['seed']}); {len(doc['failed'])} failed.", "",
              f"Pooling: {doc['pooling']['method']}.", "",
-             "| letter | EI pooled | band | true EI | ratio | true ratio | ratio error | "
+             f"| {kind} | EI pooled | band | true EI | ratio | true ratio | ratio error | "
              "cells | sequences |", "|---|---|---|---|---|---|---|---|---|"]
     for k, v in sorted(doc["types"].items()):
         band = v.get("band") or [None, None]

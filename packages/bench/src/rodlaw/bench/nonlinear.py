@@ -1,11 +1,11 @@
 """Benchmark family ``nonlinear``: nonlinear laws, time against law error and a stability map.
 
-The problems are the built-in nonlinear scenes of issue 16 (``scenes/stiffening.toml`` and
-``scenes/kink.toml``: 30 cells of 2x2, L = 30 h, h = 1, cubic springs; quick: the same scenes
-on :data:`QUICK_CELLS` cells). Each scene is calibrated once per process and size
-(:func:`rodlaw.study.pipeline.calibrate` with the scene's measurement noise set to 0: cached,
-so every knob setting, method and noise draw reuses its lattice solves and its ground truth).
-The ground truth is the lattice's own interior section law traced by tip moments
+The problems are the built-in nonlinear scenes of issue 16 (``scenes/stiffening.toml``,
+``scenes/softening.toml`` and ``scenes/kink.toml``: 30 cells of 2x2, L = 30 h, h = 1, cubic
+springs; quick: the same scenes on :data:`QUICK_CELLS` cells). Each scene is calibrated once per
+process and size (:func:`rodlaw.study.pipeline.calibrate` with the scene's measurement noise set
+to 0: cached, so every knob setting, method and noise draw reuses its lattice solves and its
+ground truth). The ground truth is the lattice's own interior section law traced by tip moments
 (``reference.section_law_curve``: kappa, moment, ``limit_moment``; on ``kink`` the limit M* of
 about 0.0744).
 
@@ -40,14 +40,14 @@ of repeats after a warm-up, min-max spread (:func:`rodlaw.bench.core.measure`); 
 evaluation and the forward rod are not timed.
 
 *Verdicts* (:func:`law_verdict`, :func:`extrapolation_verdict`; first in every note). The law:
-**pass** when ``law_error_vs_curve`` <= :data:`LAW_LIMIT` (0.5 %, ``stiffening``) or the limit
-moment is within :data:`LIMIT_LIMIT` (2 %) of M* (``kink``), **fail** above (or no limit in
-reach), **loud** when the fit raised. Extrapolation past the limit (``kink``): the rod
-(:func:`rodlaw.rod.solve_forward`, the study's tolerances, the study's bounded effort for a
-law that :func:`rodlaw.estimators.law_check` excludes) under a pure tip moment
-:data:`EXTRAPOLATION_FACTOR` x M* (2 % past the lattice's limit, where the lattice has no
-equilibrium): **pass** when it raises :class:`rodlaw.rod.MomentLimitError` (the law reports
-its limit), **fail** when it returns a shape (it silently carries a load the lattice cannot),
+**pass** when ``law_error_vs_curve`` <= :data:`LAW_LIMIT` (0.5 %, ``stiffening`` and
+``softening``) or the limit moment is within :data:`LIMIT_LIMIT` (2 %) of M* (``kink``),
+**fail** above (or no limit in reach), **loud** when the fit raised. Extrapolation past the
+limit (``kink``): the rod (:func:`rodlaw.rod.solve_forward`, the study's tolerances, the study's
+bounded effort for a law that :func:`rodlaw.estimators.law_check` excludes) under a pure tip
+moment :data:`EXTRAPOLATION_FACTOR` x M* (2 % past the lattice's limit, where the lattice has no
+equilibrium): **pass** when it raises :class:`rodlaw.rod.MomentLimitError` (the law reports its
+limit), **fail** when it returns a shape (it silently carries a load the lattice cannot),
 **loud** for another clear error.
 
 Rows (family ``nonlinear``):
@@ -84,21 +84,46 @@ from numpy.typing import NDArray
 from .core import Task, Timing, measure, ok_rows, row, skipped
 from .rod import Clock, join_notes, sci
 
-__all__ = ["EXTRAPOLATION_CASE", "EXTRAPOLATION_FACTOR", "FAMILY", "LAW_LIMIT", "LIMIT_LIMIT",
-           "MAP_NOISES", "METHODS", "QUICK_CELLS", "SCENES", "NonlinearEstimate",
-           "NonlinearProblem", "chart", "estimate", "evaluate",
-           "extrapolate", "extrapolation_verdict", "law_verdict", "map_tasks",
-           "measured_shapes", "problem", "summary_lines", "sweep_map", "sweep_method",
-           "tasks"]
+__all__ = [
+    "EXTRAPOLATION_CASE",
+    "EXTRAPOLATION_FACTOR",
+    "FAMILY",
+    "KINK_SCENES",
+    "LAW_LIMIT",
+    "LIMIT_LIMIT",
+    "MAP_NOISES",
+    "METHODS",
+    "QUICK_CELLS",
+    "SCENES",
+    "NonlinearEstimate",
+    "NonlinearProblem",
+    "chart",
+    "estimate",
+    "evaluate",
+    "extrapolate",
+    "extrapolation_verdict",
+    "law_verdict",
+    "map_tasks",
+    "measured_shapes",
+    "problem",
+    "summary_lines",
+    "sweep_map",
+    "sweep_method",
+    "tasks",
+]
 
 log = logging.getLogger("rodlaw.bench")
 
 FAMILY = "nonlinear"
-#: The built-in nonlinear scenes: (stiffening: scored by the law error; kink: by the limit).
-SCENES = ("stiffening", "kink")
+#: The built-in nonlinear scenes: (stiffening, softening: scored by the law error; kink: by
+#: the limit).
+SCENES = ("stiffening", "softening", "kink")
+#: The scenes whose loads reach the lattice's limit moment (scored by it; softening's limit
+#: lies beyond every load, so its laws are scored by the law error alone).
+KINK_SCENES = ("kink",)
 #: Cells of the quick variant's lattices (the full run: the scenes' own 30).
 QUICK_CELLS = 12
-#: The stated criteria: law_error_vs_curve (stiffening), |limit / M* - 1| (kink).
+#: The stated criteria: law_error_vs_curve (stiffening, softening), |limit / M* - 1| (kink).
 LAW_LIMIT, LIMIT_LIMIT = 5e-3, 0.02
 #: The extrapolation load: a pure tip moment this factor times the lattice's limit moment.
 EXTRAPOLATION_FACTOR = 1.02
@@ -150,13 +175,16 @@ class NonlinearProblem:
     curve_kappa, curve_moment : ndarray
         The lattice's interior section law (1 / length, force x length).
     limit_moment : float or None
-        Its limit moment M* (force x length; None: monotone up to the traced range).
+        Its limit moment M* (force x length) on a scene of :data:`KINK_SCENES`, whose loads
+        reach it; None elsewhere (monotone up to the traced range, or, on ``softening``, a
+        limit beyond every load, not scored).
     margin : int
         The curve's interior margin (cells left out at each end).
     length, spacing : float
-    clamp_cells : int
-        The scene's ``[estimators] clamp_cells``: samples within that many cells of the clamp
-        (its boundary layer) are left out of the fits, as the study does.
+    window : (float, float)
+        The scene's fit window (:meth:`rodlaw.study.Scene.fit_window`, length units): the
+        samples within ``[estimators] clamp_cells`` of the clamp and ``tip_cells`` of the tip
+        (the boundary layers) are left out of the fits, as the study does.
     """
 
     scene: str
@@ -170,7 +198,7 @@ class NonlinearProblem:
     margin: int
     length: float
     spacing: float
-    clamp_cells: int = 0
+    window: tuple[float, float] = (0.0, float("inf"))
 
 
 def _scene(name: str, cells: int | None) -> Any:
@@ -190,7 +218,7 @@ def problem(scene: str, cells: int | None = None) -> NonlinearProblem:
     Parameters
     ----------
     scene : str
-        ``"stiffening"`` or ``"kink"`` (:data:`SCENES`).
+        ``"stiffening"``, ``"softening"`` or ``"kink"`` (:data:`SCENES`).
     cells : int, optional
         Cells of the lattice (default: the scene's, 30).
 
@@ -215,7 +243,7 @@ def problem(scene: str, cells: int | None = None) -> NonlinearProblem:
         raise RuntimeError(f"the {scene} lattice's section law could not be traced: "
                            f"{curve.get('note') or 'no curve'}")
     limit = curve.get("limit_moment")
-    if scene == "kink" and limit is None:
+    if scene in KINK_SCENES and limit is None:
         raise RuntimeError("the kink lattice has no limit moment in the traced range")
     arrays = [np.asarray(x.points, dtype=float) for x in cal.measured]
     loads = tuple((np.asarray(x.force, dtype=float), np.asarray(x.moment, dtype=float))
@@ -225,10 +253,11 @@ def problem(scene: str, cells: int | None = None) -> NonlinearProblem:
         a.setflags(write=False)
     return NonlinearProblem(
         scene=scene, cells=int(sc.lattice.cells), s=s, calibration=tuple(arrays), loads=loads,
-        curve_kappa=k, curve_moment=m, limit_moment=None if limit is None else float(limit),
+        curve_kappa=k, curve_moment=m,
+        limit_moment=float(limit) if (limit is not None and scene in KINK_SCENES) else None,
         margin=int(curve.get("margin") or max(2, sc.lattice.cells // 5)),
         length=float(cal.length), spacing=float(sc.lattice.spacing),
-        clamp_cells=int(sc.clamp_cells))
+        window=sc.fit_window())
 
 
 def measured_shapes(p: NonlinearProblem, noise: float, seed: int = 0
@@ -323,12 +352,12 @@ def estimate(method: str, p: NonlinearProblem, shapes: Sequence[NDArray[np.float
         raise ValueError(f"method {method!r}: choose from {', '.join(METHODS)}")
     from rodlaw.estimators import fit_named, law_check
     from rodlaw.rod import invert_shape
-    from rodlaw.study.pipeline import INVERSE_METHOD
+    from rodlaw.study.pipeline import INVERSE_METHOD, trim_samples
 
-    samples = [_clamp_trimmed(invert_shape(pts, force=f, moment=m, s=p.s,
+    samples = [trim_samples(invert_shape(pts, force=f, moment=m, s=p.s,
                                            method=INVERSE_METHOD,
                                            noise=noise * p.spacing if noise > 0 else None
-                                           ).planar, p.clamp_cells * p.spacing)
+                                          ).planar, p.window)
                for pts, (f, m) in zip(shapes, p.loads, strict=True)]
     rep = fit_named(method, samples, odd=True, **_options(method, knob or "", value, p))
     info = rep.info()
@@ -339,16 +368,6 @@ def estimate(method: str, p: NonlinearProblem, shapes: Sequence[NDArray[np.float
                              stiffness_at_zero=float(info["stiffness_at_zero"]),
                              excluded=tuple(excluded),
                              chosen=str(info["chosen"]).split(" by ")[0][:160])
-
-
-def _clamp_trimmed(samples: Any, s_min: float) -> Any:
-    """The samples at ``s >= s_min`` (the clamp's boundary layer left out, as the study's
-    ``clamp_cells`` does)."""
-    if s_min <= 0:
-        return samples
-    keep = np.asarray(samples.s, dtype=float) >= s_min - 1e-9 * max(s_min, 1.0)
-    return dataclasses.replace(samples, **{k: np.asarray(getattr(samples, k))[keep]
-                                           for k in ("s", "kappa", "moment", "weight")})
 
 
 def evaluate(p: NonlinearProblem, est: NonlinearEstimate) -> dict[str, Any]:
@@ -379,7 +398,7 @@ def law_verdict(scene: str, law_error: float | None, limit_error: float | None,
                 raised: bool = False) -> str:
     """The law's verdict (module notes): ``pass``, ``fail`` or ``loud`` (the fit raised).
 
-    ``stiffening``: pass when ``law_error`` <= :data:`LAW_LIMIT`; ``kink``: pass when
+    ``stiffening``, ``softening``: pass when ``law_error`` <= :data:`LAW_LIMIT`; ``kink``: pass when
     ``limit_error`` <= :data:`LIMIT_LIMIT` (None: no limit in reach, fail).
     """
     if raised:
@@ -735,9 +754,10 @@ def _verdict(r: Mapping[str, Any] | None) -> str:
 def chart(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     """``nonlinear.png``: time against error of the knob sweep, one series per family.
 
-    One panel per case (``stiffening``/``kink`` law vs curve, ``kink`` limit moment), log-log,
-    the knob value at each point, the Pareto front marked (:func:`rodlaw.viz.
-    speed_accuracy_chart`); the map's rows are left out (they are in the summary).
+    One panel per case (``stiffening``/``softening``/``kink`` law vs curve, ``kink`` limit
+    moment), log-log, the knob value at each point, the Pareto front marked
+    (:func:`rodlaw.viz.speed_accuracy_chart`); the map's rows are left out (they are in the
+    summary).
     """
     from rodlaw.viz import speed_accuracy_chart
 
@@ -760,20 +780,22 @@ def summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
                               for r in sweep))
     if keys:
         lines += ["Knob sweep, noise 0 (time: inverse + fit, median [min-max, n]; verdicts: "
-                  f"stiffening law error <= {LAW_LIMIT:.1%}, kink limit within "
+                  f"stiffening and softening law error <= {LAW_LIMIT:.1%}, kink limit within "
                   f"{LIMIT_LIMIT:.0%}; extrapolation past the limit: pass = the rod reports "
                   "the law's limit):", "",
-                  "| family | knob | stiffening: time | law error | verdict | kink: time | "
-                  "law error | limit error | verdict |", "|---|---|---|---|---|---|---|---|---|"]
+                  "| family | knob | stiffening: time | law error | verdict | softening: time "
+                  "| law error | verdict | kink: time | law error | limit error | verdict |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for method, knob, value in keys:
             here = {str(r["case"]): r for r in sweep
                     if (str(r["method"]), str(r.get("knob")), str(r.get("value")))
                     == (method, knob, value)}
-            st, kl, km = (here.get(c) for c in ("stiffening (law vs curve)",
-                                                "kink (law vs curve)", "kink (limit moment)"))
+            st, so, kl, km = (here.get(c) for c in (
+                "stiffening (law vs curve)", "softening (law vs curve)", "kink (law vs curve)",
+                "kink (limit moment)"))
             lines.append(f"| {method} | {knob}={value} | {_time(st)} | {_err(st)} | "
-                         f"{_verdict(st)} | {_time(kl)} | {_err(kl)} | {_err(km)} | "
-                         f"{_verdict(km)} |")
+                         f"{_verdict(st)} | {_time(so)} | {_err(so)} | {_verdict(so)} | "
+                         f"{_time(kl)} | {_err(kl)} | {_err(km)} | {_verdict(km)} |")
         lines.append("")
     grid = [r for r in rows if _is_map(r) and r.get("knob") == "noise"]
     if grid:
@@ -782,7 +804,8 @@ def summary_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
                                            for r in grid)]
         head = [f"{s} {lv}" for s in scenes for lv in levels]
         lines += ["Stability map (verdict and error per scene and noise level in h: "
-                  "stiffening law_error_vs_curve, kink |limit / M* - 1|; extrapolation: a "
+                  "stiffening and softening law_error_vs_curve, kink |limit / M* - 1|; "
+                  "extrapolation: a "
                   f"pure tip moment {EXTRAPOLATION_FACTOR:g} M*):", "",
                   "| family | " + " | ".join(head) + " | extrapolation |",
                   "|---|" + "---|" * (len(head) + 1)]

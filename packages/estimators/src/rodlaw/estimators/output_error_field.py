@@ -313,10 +313,12 @@ def _refit_steps(model: _Model, rest: list[int], fit: tuple, offsets: np.ndarray
     return p
 
 
-def _type_maps(cell_types: Sequence[str] | None, m: int) -> dict[str, np.ndarray]:
+def _type_maps(cell_types: Sequence[str] | None, m: int, single: bool = False
+               ) -> dict[str, np.ndarray]:
     """The tied parameterizations of typed cells: ``{"typed": T, "typed+clamp": T'}`` (m, k)
     0/1 maps of cells to parameters (``T'``: the clamp cell its own parameter); empty without
-    types, with one label, or when a map would not be smaller than the cells."""
+    types, with one label (``single``: then ``"typed"`` is the one uniform parameter, as asked
+    for by ``model="typed"``), or when a map would not be smaller than the cells."""
     if cell_types is None:
         return {}
     labels = list(cell_types) if isinstance(cell_types, str) else [str(v) for v in cell_types]
@@ -324,7 +326,7 @@ def _type_maps(cell_types: Sequence[str] | None, m: int) -> dict[str, np.ndarray
         raise ValueError(f"cell_types must hold one label per cell ({m}), got {len(labels)}")
     types = list(dict.fromkeys(labels))
     if len(types) < 2:
-        return {}
+        return {"typed": np.ones((m, 1))} if single and m > 1 else {}
     t = np.zeros((m, len(types)))
     t[np.arange(m), [types.index(v) for v in labels]] = 1.0
     maps = {"typed": t}
@@ -476,10 +478,10 @@ def fit_output_error_field(shapes: Sequence[Any], loads: Sequence[Any], *, n_cel
                          f"{model!r}")
     L = float(length)
     m = int(n_cells)
-    maps = _type_maps(cell_types, m) if model != "per-cell" else {}
+    maps = _type_maps(cell_types, m, single=model == "typed") if model != "per-cell" else {}
     if model in ("typed", "typed+clamp") and model not in maps:
-        raise ValueError(f"model={model!r} needs cell_types with two or more labels (and, for "
-                         "'typed+clamp', a clamp cell whose label occurs elsewhere too)")
+        raise ValueError(f"model={model!r} needs cell_types (for 'typed+clamp' with two or "
+                         "more labels and a clamp cell whose label occurs elsewhere too)")
     data = _check(shapes, loads, L)
     nl = len(data)
     edges = np.linspace(0.0, L, m + 1)

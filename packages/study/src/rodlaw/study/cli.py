@@ -567,7 +567,7 @@ def _run_predict_sequence(args: argparse.Namespace, out: _Sink) -> int:
             np.savetxt(tmp, np.column_stack([s, pts]), delimiter=",", header="s,x,y,z",
                        comments="")
         res["files"] = [str(folder / "prediction.csv")]
-    lines = [f"sequence     {args.sequence} ({len(args.sequence)} cells, pooled law "
+    lines = [f"sequence     {args.sequence} ({len(s) - 1} cells, pooled law "
              f"{args.types})",
              f"tip          ({', '.join(f'{v:.6g}' for v in pts[-1])}), model {sol.model}"]
     _emit(res, args.json, out, lines)

@@ -3,9 +3,13 @@
 A library (``rodlaw library LIBRARY.toml``, DESIGN.md "Sequence libraries") is a base scene
 (lattice section, loads, measurement) and many sequences, one letter per cell, whose
 ``types`` give each letter's stiffness factor: the lattice's ground truth, hidden from the
-estimators, which see only the letters. This module is the pure computation (numpy, and the
-rodlaw packages the study already uses); the Dask runner and the command are rodlaw-bench's
-(:mod:`rodlaw.bench.library`)::
+estimators, which see only the letters. With ``[sequences] steps = "dinucleotide"`` a
+sequence has one letter per cell boundary (``cells + 1``, the clamp's face first) and each
+cell is the step between its two faces' letters, whose type is the letter pair (``types``
+keyed ``AC = 1.1``; :func:`cell_types`): cgDNA's per-dinucleotide stiffness.
+
+This module is the pure computation (numpy, and the rodlaw packages the study already
+uses); the Dask runner and the command are rodlaw-bench's (:mod:`rodlaw.bench.library`)::
 
     lib = load_library("lib.toml")                       # schema checked, sequences resolved
     rec = run_sequence(lib.task_spec(), 0, lib.sequences[0])   # one sequence (a Dask task)
@@ -55,7 +59,8 @@ import numpy as np
 
 from .scene import Scene, SceneError
 
-__all__ = ["Library", "LibraryError", "PooledTypes", "generate_sequences", "load_library",
+__all__ = ["STEPS", "Library", "LibraryError", "PooledTypes", "cell_types", "generate_sequences",
+           "load_library",
            "pool_fits", "pool_joint", "pool_types", "predict_holdout", "reference_stiffness",
            "run_sequence", "sequence_file_name", "split_holdout", "task_key", "truth_table"]
 
@@ -63,7 +68,10 @@ log = logging.getLogger("rodlaw.study.library")
 
 #: Keys of a library file, of its [sequences] table.
 _TOP = ("name", "scene", "sequences")
-_SEQUENCES = ("count", "length", "alphabet", "seed", "list", "file", "types", "holdout")
+_SEQUENCES = ("count", "length", "alphabet", "seed", "list", "file", "types", "holdout", "steps")
+#: What a type labels: ``"cell"`` (one letter per cell) or ``"dinucleotide"`` (one letter per
+#: cell boundary; a cell's type is the pair of its faces' letters).
+STEPS = ("cell", "dinucleotide")
 #: Confidence level of the pooled bands (Student t over the jackknife, n_sequences - 1 dof).
 LEVEL = 0.95
 #: Longest sequence written whole into a file name (longer: a prefix and a hash).
@@ -75,6 +83,37 @@ class LibraryError(SceneError):
 
 
 # ----------------------------------------------------------------------------- sequences
+def cell_types(sequence: str, steps: str = "cell") -> tuple[str, ...]:
+    """The type of each cell of a sequence, clamp first.
+
+    Parameters
+    ----------
+    sequence : str
+        ``steps = "cell"``: one letter per cell; ``"dinucleotide"``: one letter per cell
+        boundary (``cells + 1`` letters, the clamp's face first).
+    steps : {"cell", "dinucleotide"}
+
+    Returns
+    -------
+    tuple of str
+        ``"cell"``: the letters; ``"dinucleotide"``: the pairs ``sequence[i:i + 2]``, one per
+        cell (``"ACG"`` -> ``("AC", "CG")``).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``steps``, or a dinucleotide sequence of fewer than 2 letters.
+    """
+    if steps == "cell":
+        return tuple(sequence)
+    if steps != "dinucleotide":
+        raise ValueError(f"steps must be one of {', '.join(map(repr, STEPS))}, got {steps!r}")
+    if len(sequence) < 2:
+        raise ValueError(f"a dinucleotide sequence needs at least 2 letters (one per cell "
+                         f"boundary), got {sequence!r}")
+    return tuple(sequence[i:i + 2] for i in range(len(sequence) - 1))
+
+
 def generate_sequences(count: int, length: int, alphabet: str, seed: int = 0) -> list[str]:
     """``count`` random sequences of ``length`` letters drawn i.i.d. from ``alphabet``.
 
@@ -167,9 +206,11 @@ class Library:
         The base scene as a scene dict (:meth:`Scene.to_dict` of the first sequence's scene,
         without its sequence): lattice, loads and measurement of every sequence.
     sequences : tuple of str
-        One letter per cell each (``[scene.lattice] cells`` letters).
+        One letter per cell each (``[scene.lattice] cells`` letters; with ``steps =
+        "dinucleotide"`` one per cell boundary, ``cells + 1``).
     types : dict of str to float
-        The stiffness factor > 0 of each letter (the ground truth).
+        The stiffness factor > 0 of each type (the ground truth): a letter, or with
+        ``steps = "dinucleotide"`` a letter pair.
     holdout : float
         Fraction of the sequences predicted with the pooled law and not pooled.
     seed : int
@@ -179,6 +220,8 @@ class Library:
         ``{"file": path}``).
     source : str
         The library file (or ``"python"``).
+    steps : {"cell", "dinucleotide"}
+        What a type labels (:data:`STEPS`, :func:`cell_types`).
     """
 
     name: str
@@ -189,6 +232,7 @@ class Library:
     seed: int = 0
     origin: Mapping[str, Any] = field(default_factory=dict)
     source: str = "python"
+    steps: str = "cell"
 
     @property
     def cells(self) -> int:
@@ -208,13 +252,13 @@ class Library:
         """What every task needs, as plain data (picklable, JSON-ready): the base scene and
         the types."""
         return {"scene": json.loads(json.dumps(dict(self.scene))), "types": dict(self.types),
-                "name": self.name}
+                "name": self.name, "steps": self.steps}
 
     def to_dict(self) -> dict[str, Any]:
         """The library as run (``library.json["library"]``), sequences included."""
         train, test = self.split()
         return {"name": self.name, "source": self.source, "cells": self.cells,
-                "count": len(self.sequences), "types": dict(self.types),
+                "count": len(self.sequences), "types": dict(self.types), "steps": self.steps,
                 "holdout": self.holdout, "seed": self.seed, "origin": dict(self.origin),
                 "train": len(train), "test": len(test), "scene": dict(self.scene)}
 
@@ -280,14 +324,18 @@ def _int(value: Any, key: str, least: int) -> int:
     return int(value)
 
 
-def _types(raw: Any) -> dict[str, float]:
+def _types(raw: Any, steps: str = "cell") -> dict[str, float]:
+    width = 1 if steps == "cell" else 2
     if not isinstance(raw, Mapping) or not raw:
-        raise LibraryError("[sequences] types must be a table of letter = factor > 0 (e.g. "
-                           f"{{A = 0.7, C = 0.9, G = 1.1, T = 1.3}}), got {raw!r}")
+        example = ("{A = 0.7, C = 0.9, G = 1.1, T = 1.3}" if width == 1 else
+                   "{AA = 0.8, AC = 1.1, ...}, one per letter pair")
+        raise LibraryError(f"[sequences] types must be a table of type = factor > 0 (e.g. "
+                           f"{example}), got {raw!r}")
     out = {}
     for letter, v in raw.items():
-        if len(letter) != 1 or letter.isspace():
-            raise LibraryError(f"[sequences] types keys must be single letters, got {letter!r}")
+        if len(letter) != width or any(c.isspace() for c in letter):
+            what = "single letters" if width == 1 else "letter pairs (steps = \"dinucleotide\")"
+            raise LibraryError(f"[sequences] types keys must be {what}, got {letter!r}")
         if isinstance(v, bool) or not isinstance(v, int | float) or not (
                 math.isfinite(v) and v > 0):
             raise LibraryError(f"[sequences] types.{letter} must be a finite number > 0, got "
@@ -297,7 +345,9 @@ def _types(raw: Any) -> dict[str, float]:
 
 
 def _resolve_sequences(seq: Mapping[str, Any], cells: int, types: Mapping[str, float],
-                       base: Path) -> tuple[list[str], dict[str, Any], int]:
+                       base: Path, steps: str = "cell") -> tuple[list[str], dict[str, Any], int]:
+    n_letters = cells + (steps == "dinucleotide")
+    per = "one letter per cell" if steps == "cell" else "one letter per cell boundary"
     given = [k for k in ("count", "list", "file") if k in seq]
     if len(given) != 1:
         raise LibraryError("[sequences] needs exactly one of count (generated, with alphabet "
@@ -312,23 +362,25 @@ def _resolve_sequences(seq: Mapping[str, Any], cells: int, types: Mapping[str, f
                                f"generated library); with {kind}, drop it")
     if kind == "count":
         count = _int(seq["count"], "[sequences] count", 1)
-        length = _int(seq.get("length", cells), "[sequences] length", 1)
-        if length != cells:
-            raise LibraryError(f"[sequences] length must equal [scene.lattice] cells = {cells} "
-                               f"(one letter per cell), got {length}")
+        length = _int(seq.get("length", n_letters), "[sequences] length", 1)
+        if length != n_letters:
+            raise LibraryError(f"[sequences] length must be {n_letters} ({per}: [scene.lattice] "
+                               f"cells = {cells}), got {length}")
         alphabet = seq.get("alphabet")
         if alphabet is None:
-            alphabet = "".join(types)
+            alphabet = "".join(dict.fromkeys("".join(types)))
         if not isinstance(alphabet, str) or not alphabet or len(set(alphabet)) != len(
                 alphabet):
             raise LibraryError(f"[sequences] alphabet must be a string of distinct letters "
                                f"(e.g. \"ACGT\"), got {alphabet!r}")
-        missing = sorted(set(alphabet) - set(types))
+        wanted = (set(alphabet) if steps == "cell" else
+                  {a + b for a in alphabet for b in alphabet})
+        missing = sorted(wanted - set(types))
         if missing:
-            raise LibraryError(f"[sequences] alphabet has {', '.join(map(repr, missing))} "
-                               f"with no factor in [sequences] types (which has "
-                               f"{', '.join(map(repr, types))})")
-        return (generate_sequences(count, cells, alphabet, seed),
+            raise LibraryError(f"[sequences] alphabet {alphabet!r} makes type(s) "
+                               f"{', '.join(map(repr, missing))} with no factor in [sequences] "
+                               f"types (which has {', '.join(map(repr, types))})")
+        return (generate_sequences(count, n_letters, alphabet, seed),
                 {"count": count, "alphabet": alphabet, "seed": seed}, seed)
     if kind == "list":
         raw = seq["list"]
@@ -351,12 +403,13 @@ def _resolve_sequences(seq: Mapping[str, Any], cells: int, types: Mapping[str, f
             raise LibraryError(f"{where} holds no sequence")
         origin = {"file": os.fspath(path)}
     for i, s in enumerate(out):
-        if len(s) != cells:
+        if len(s) != n_letters:
             raise LibraryError(f"{where}: sequence {i + 1} has {len(s)} letters; each needs "
-                               f"[scene.lattice] cells = {cells} (one letter per cell)")
-        bad = sorted(set(s) - set(types))
+                               f"{n_letters} ({per}: [scene.lattice] cells = {cells})")
+        bad = sorted(set(cell_types(s, steps)) - set(types))
         if bad:
-            raise LibraryError(f"{where}: sequence {i + 1} has letter(s) "
+            kind = "letter" if steps == "cell" else "step"
+            raise LibraryError(f"{where}: sequence {i + 1} has {kind}(s) "
                                f"{', '.join(map(repr, bad))} with no factor in [sequences] "
                                f"types (which has {', '.join(map(repr, types))})")
     return out, origin, seed
@@ -391,7 +444,12 @@ def _parse_library(data: Mapping[str, Any], *, name: str | None, source: str,
     if "types" not in seq:
         raise LibraryError("[sequences] types is missing: the stiffness factor of each letter "
                            "(e.g. {A = 0.7, C = 0.9, G = 1.1, T = 1.3})")
-    types = _types(seq["types"])
+    steps = seq.get("steps", "cell")
+    if steps not in STEPS:
+        raise LibraryError(f"[sequences] steps must be one of {', '.join(map(repr, STEPS))} "
+                           f"(a type per cell, or per letter pair of a cell's faces), got "
+                           f"{steps!r}")
+    types = _types(seq["types"], steps)
     holdout = seq.get("holdout", 0.2)
     if isinstance(holdout, bool) or not isinstance(holdout, int | float) or not (
             0.0 <= holdout < 1.0):
@@ -399,11 +457,11 @@ def _parse_library(data: Mapping[str, Any], *, name: str | None, source: str,
     cells = lat.get("cells", 30)
     if isinstance(cells, bool) or not isinstance(cells, int):
         raise LibraryError(f"[scene.lattice] cells must be an integer >= 5, got {cells!r}")
-    sequences, origin, seed = _resolve_sequences(seq, cells, types, base)
+    sequences, origin, seed = _resolve_sequences(seq, cells, types, base, steps)
     # the base scene, checked with the first sequence (and read back without it)
     table = dict(scene_raw)
     table.setdefault("name", lib_name)
-    table["lattice"] = {**lat, "sequence": sequences[0], "types": types}
+    table["lattice"] = {**lat, **_lattice_types(sequences[0], types, steps)}
     try:
         scene = Scene.from_dict(table, source=f"{source} [scene]")
     except SceneError as exc:
@@ -413,7 +471,16 @@ def _parse_library(data: Mapping[str, Any], *, name: str | None, source: str,
     for k in ("sequence", "types", "resolved_profile", "profile"):
         sd["lattice"].pop(k, None)
     return Library(name=lib_name, scene=sd, sequences=tuple(sequences), types=types,
-                   holdout=float(holdout), seed=seed, origin=origin, source=source)
+                   holdout=float(holdout), seed=seed, origin=origin, source=source,
+                   steps=steps)
+
+
+def _lattice_types(sequence: str, types: Mapping[str, float], steps: str) -> dict[str, Any]:
+    """A sequence's ``[lattice]`` keys: ``sequence`` + ``types`` (one letter per cell), or
+    with dinucleotide steps the ``profile`` of its steps' factors."""
+    if steps == "cell":
+        return {"sequence": sequence, "types": dict(types)}
+    return {"profile": [float(types[t]) for t in cell_types(sequence, steps)]}
 
 
 def _check_planar_dead(scene: Scene) -> None:
@@ -441,23 +508,23 @@ def task_key(spec: Mapping[str, Any], sequence: str) -> str:
     Returns
     -------
     str
-        16 hex digits of the SHA-256 of the scene, the types and the sequence.
+        16 hex digits of the SHA-256 of the scene, the types, the steps and the sequence.
     """
     text = json.dumps({"scene": spec["scene"], "types": spec["types"], "sequence": sequence,
-                       "version": 2}, sort_keys=True)
+                       "steps": spec.get("steps", "cell"), "version": 3}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _scene_of(spec: Mapping[str, Any], index: int, sequence: str) -> Scene:
     table = json.loads(json.dumps(spec["scene"]))
     table["name"] = f"{spec.get('name', 'library')}-{index}"
-    table["lattice"]["sequence"] = sequence
-    table["lattice"]["types"] = dict(spec["types"])
+    table["lattice"].update(_lattice_types(sequence, spec["types"], spec.get("steps", "cell")))
     est = table.get("estimators", {})
     # the library's own fit is the typed output-error one; the scene's list is not run
-    table["estimators"] = {"use": ["typed"], "output_error": "none",
+    table["estimators"] = {"use": ["polynomial"], "output_error": "none",
                            "output_error_field": "none",
-                           "clamp_cells": est.get("clamp_cells", 0)}
+                           "clamp_cells": est.get("clamp_cells", 0),
+                           "tip_cells": est.get("tip_cells", 0)}
     return Scene.from_dict(table, source=f"library sequence {index}", check_estimators=False)
 
 
@@ -492,6 +559,7 @@ def run_sequence(spec: Mapping[str, Any], index: int, sequence: str) -> dict[str
 
     t0 = time.perf_counter()
     rec: dict[str, Any] = {"index": int(index), "sequence": sequence,
+                           "cell_types": list(cell_types(sequence, spec.get("steps", "cell"))),
                            "key": task_key(spec, sequence), "status": "failed",
                            "reason": None}
     steps: dict[str, float] = {}
@@ -542,7 +610,7 @@ def _run_steps(spec: Mapping[str, Any], index: int, sequence: str, rec: dict[str
                     "points": np.asarray(vc, float)})
     steps["lattice"] = time.perf_counter() - t
     t = time.perf_counter()
-    rec["fit"] = _typed_fit(scene, measured, sequence)
+    rec["fit"] = _typed_fit(scene, measured, rec["cell_types"])
     steps["fit"] = time.perf_counter() - t
     rec.update(status="ok", calibration=cal, samples=samples, shapes=shapes,
                validation=val)
@@ -603,8 +671,10 @@ def _samples(m: _Shape, noise: float, i: int) -> dict[str, Any]:
     return {"s": p.s, "kappa": p.kappa, "moment": p.moment, "weight": p.weight}
 
 
-def _typed_fit(scene: Scene, measured: Sequence[Any], sequence: str) -> dict[str, Any]:
-    """One EI per letter through the forward solver (exact sensitivities), this sequence."""
+def _typed_fit(scene: Scene, measured: Sequence[Any], sequence: Sequence[str]
+               ) -> dict[str, Any]:
+    """One EI per type through the forward solver (exact sensitivities), this sequence
+    (``sequence``: the type of each cell, :func:`cell_types`)."""
     from rodlaw.estimators import fit_output_error_field
 
     fit = fit_output_error_field([(m.s, m.points) for m in measured],
@@ -646,8 +716,9 @@ class PooledTypes:
     n_sequences: int
     level: float = LEVEL
 
-    def stiffness(self, sequence: str) -> np.ndarray:
-        """EI per cell of ``sequence`` (force x length^2).
+    def stiffness(self, sequence: Sequence[str]) -> np.ndarray:
+        """EI per cell of ``sequence``, the type of each cell (:func:`cell_types`; a string:
+        one letter per cell), in force x length^2.
 
         Raises
         ------
@@ -810,7 +881,7 @@ def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
     theta = np.log([first.types[k]["stiffness_at_zero"] for k in letters])
     maps = []
     for r in ok:
-        seq = r["sequence"]
+        seq = r.get("cell_types") or r["sequence"]
         T = np.zeros((len(seq), len(letters)))
         T[np.arange(len(seq)), [letters.index(c) for c in seq]] = 1.0
         maps.append(T)
@@ -845,7 +916,8 @@ def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
 
 def _typed_normal(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
                   sequences: Sequence[str], letters: Sequence[str], length: float,
-                  clamp_cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                  window: tuple[int, int]
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per sequence, the weighted normal equations of the letters' compliances (its cells'
     moment design mapped to the letters), the cells per letter, and which letters each
     sequence has."""
@@ -866,7 +938,8 @@ def _typed_normal(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
         for smp in loads:
             s, k = np.asarray(smp["s"], float), np.asarray(smp["kappa"], float)
             q, w = np.asarray(smp["moment"], float), np.asarray(smp["weight"], float)
-            keep = s >= clamp_cells * float(length) / m
+            h = float(length) / m
+            keep = (s >= (window[0] - 1e-9) * h) & (s <= (m - window[1] + 1e-9) * h)
             A = (moment_design(s, q, None, edges) @ T)[keep]
             G[j] += A.T @ (A * w[keep][:, None])
             b[j] += A.T @ (w[keep] * k[keep])
@@ -931,7 +1004,7 @@ def _joint_table(theta: np.ndarray, G: np.ndarray, b: np.ndarray,
 
 def pool_types(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
                sequences: Sequence[str], *, length: float, level: float = LEVEL,
-               clamp_cells: int = 0) -> PooledTypes:
+               clamp_cells: int = 0, tip_cells: int = 0) -> PooledTypes:
     """One typed compliance fit over the law samples of many sequences (sample-based).
 
     The design stacks every sequence's samples with its own cell labels:
@@ -951,6 +1024,8 @@ def pool_types(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
     level : float
     clamp_cells : int >= 0
         Samples at ``s < clamp_cells * L / cells`` are left out (the clamp's boundary layer).
+    tip_cells : int >= 0
+        Samples at ``s > L - tip_cells * L / cells`` are left out (the tip's).
 
     Returns
     -------
@@ -967,7 +1042,7 @@ def pool_types(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
     letters = sorted({c for s in sequences for c in s})
     n = len(sequences)
     G, b, cells, present = _typed_normal(samples_by_sequence, sequences, letters, length,
-                                         clamp_cells)
+                                         (clamp_cells, tip_cells))
     Gs, bs = G.sum(axis=0), b.sum(axis=0)
     ident = np.diag(Gs) > 1e-12 * max(float(np.max(np.diag(Gs))), 1e-300)
     idx = np.flatnonzero(ident)
@@ -1033,7 +1108,7 @@ def predict_holdout(pooled: PooledTypes | Mapping[str, Any], record: Mapping[str
     table = PooledTypes(types=dict(pooled_types), method="", n_sequences=0)
     lat = spec["scene"]["lattice"]
     length = float(lat["cells"] * lat["spacing"])
-    ei = table.stiffness(record["sequence"])
+    ei = table.stiffness(record.get("cell_types") or record["sequence"])
     edges = np.linspace(0.0, length, ei.size + 1)
     law = PiecewiseLaw.linear(edges, ei)
     rod = Rod(length=length, bending=(law, law), torsion=LinearLaw(float(np.mean(ei))))
@@ -1056,7 +1131,7 @@ def predict_holdout(pooled: PooledTypes | Mapping[str, Any], record: Mapping[str
 
 def predict_sequence(table: PooledTypes | Mapping[str, Any], sequence: str, force: Any,
                      moment: Any = (0.0, 0.0, 0.0), *, length: float | None = None,
-                     stations: Any = None) -> Any:
+                     stations: Any = None, steps: str | None = None) -> Any:
     """The shape of a new sequence under a dead tip load, with a pooled per-letter law.
 
     Parameters
@@ -1064,7 +1139,8 @@ def predict_sequence(table: PooledTypes | Mapping[str, Any], sequence: str, forc
     table : PooledTypes, or a ``library.json`` document (its ``types``; the length from its
         ``library.scene.lattice``), or a ``{letter: {"stiffness_at_zero": EI}}`` table
     sequence : str
-        One letter per cell, clamp first; every letter must be in the table.
+        One letter per cell, clamp first (with ``steps = "dinucleotide"`` one per cell
+        boundary); every type must be in the table.
     force, moment : array_like of shape (3,)
         Dead tip force (force units) and moment (force x length).
     length : float > 0, optional
@@ -1072,6 +1148,9 @@ def predict_sequence(table: PooledTypes | Mapping[str, Any], sequence: str, forc
         (needed for a bare table).
     stations : array_like, optional
         Arc lengths to return (default: the cell edges).
+    steps : {"cell", "dinucleotide"}, optional
+        What a type labels (:func:`cell_types`). Default: the library's (``library.steps`` of
+        a ``library.json`` document), else ``"cell"``.
 
     Returns
     -------
@@ -1092,6 +1171,8 @@ def predict_sequence(table: PooledTypes | Mapping[str, Any], sequence: str, forc
         types: Mapping[str, Any] = table.types
     elif isinstance(table, Mapping) and isinstance(table.get("types"), Mapping):
         types = table["types"]
+        if steps is None:
+            steps = (table.get("library") or {}).get("steps")
         if length is None:
             lat = ((table.get("library") or {}).get("scene") or {}).get("lattice") or {}
             if "cells" in lat:
@@ -1107,7 +1188,8 @@ def predict_sequence(table: PooledTypes | Mapping[str, Any], sequence: str, forc
                               and length > 0):
         raise ValueError(f"length must be a finite number > 0 (the rod's length), got "
                          f"{length!r}")
-    ei = PooledTypes(types=dict(types), method="", n_sequences=0).stiffness(sequence)
+    ei = PooledTypes(types=dict(types), method="", n_sequences=0).stiffness(
+        cell_types(sequence, steps or "cell"))
     edges = np.linspace(0.0, float(length), ei.size + 1)
     law = PiecewiseLaw.linear(edges, ei)
     rod = Rod(length=float(length), bending=(law, law), torsion=LinearLaw(float(np.mean(ei))))

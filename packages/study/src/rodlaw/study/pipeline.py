@@ -75,7 +75,7 @@ __all__ = ["EXCLUDED_ATOL", "EXCLUDED_MAX_STEPS", "EXCLUDED_METHOD", "EXCLUDED_R
            "Fits", "GroundTruth", "Measured", "Study",
            "StudyConvergenceError", "StudyResult", "Timer", "Validation", "calibrate",
            "compute_study", "fit", "ground_truth", "run_study", "select_estimator",
-           "to_metrics", "validate"]
+           "to_metrics", "trim_samples", "validate"]
 
 log = logging.getLogger("rodlaw.study")
 
@@ -428,13 +428,17 @@ def _to_law(est: Any, name: str) -> Any:
     return est.to_law(**kwargs)
 
 
-def _trim(samples: Any, s_min: float) -> Any:
-    """The samples at ``s >= s_min`` (``[estimators] clamp_cells``)."""
-    if s_min <= 0:
+def trim_samples(samples: Any, window: tuple[float, float]) -> Any:
+    """The samples at ``s_min <= s <= s_max`` (:meth:`Scene.fit_window`: ``[estimators]
+    clamp_cells`` and ``tip_cells``)."""
+    s_min, s_max = window
+    s = np.asarray(samples.s)
+    tol = 1e-9 * max(abs(s_max), 1.0)
+    keep = (s >= s_min - tol) & (s <= s_max + tol)
+    if keep.all():
         return samples
     from dataclasses import replace
 
-    keep = np.asarray(samples.s) >= s_min - 1e-9 * max(s_min, 1.0)
     return replace(samples, **{k: np.asarray(getattr(samples, k))[keep]
                                for k in ("s", "kappa", "moment", "weight")})
 
@@ -1077,8 +1081,8 @@ def calibrate(scene: Scene, *, timer: Timer | None = None, progress: Progress | 
         measured = tuple(_measure(eq, ld, scene, rng) for eq, ld in
                          zip(cal_eqs, scene.calibration, strict=True))
         inverses = tuple(_invert_calibration(scene, i, m) for i, m in enumerate(measured))
-    s_min = scene.clamp_cells * scene.lattice.spacing
-    kept = {axis: _informative([(i, _trim(inv.axes[axis], s_min))
+    window = scene.fit_window()
+    kept = {axis: _informative([(i, trim_samples(inv.axes[axis], window))
                                 for i, inv in enumerate(inverses) if axis in inv.axes])
             for axis in ("bend1", "bend2", "twist")}
     samples = {axis: [smp for _, smp in pairs] for axis, pairs in kept.items()}
@@ -1480,9 +1484,9 @@ def _shape_rule_blocker(cal: Calibration, scene: Scene) -> str | None:
     calibration load without which a fitted bending law is not calibrated (the other loads'
     largest |curvature| about that axis below :data:`LOO_MIN_CURVATURE_FRACTION` of all the
     loads')."""
-    s_min = scene.clamp_cells * scene.lattice.spacing
+    window = scene.fit_window()
     for axis in cal.fit_axes:
-        peak = [float(np.max(np.abs(_trim(inv.axes[axis], s_min).kappa), initial=0.0))
+        peak = [float(np.max(np.abs(trim_samples(inv.axes[axis], window).kappa), initial=0.0))
                 if axis in inv.axes else 0.0 for inv in cal.inverses]
         top = max(peak)
         for k in range(len(peak)):
@@ -1636,9 +1640,9 @@ def _held_out_rod(families: Mapping[str, str], k: int, cal: Calibration, scene: 
     from rodlaw.estimators.service import pinned_options
     from rodlaw.rod import LinearLaw, Rod
 
-    s_min = scene.clamp_cells * scene.lattice.spacing
+    window = scene.fit_window()
     samples = {axis: [smp for _, smp in _informative(
-        [(j, _trim(inv.axes[axis], s_min)) for j, inv in enumerate(cal.inverses)
+        [(j, trim_samples(inv.axes[axis], window)) for j, inv in enumerate(cal.inverses)
          if j != k and axis in inv.axes])] for axis in ("bend1", "bend2", "twist")}
     laws, infos = {}, {}
     for axis in cal.fit_axes:

@@ -33,6 +33,15 @@ def _pct(v: Any) -> str:
     return "n/a" if v is None else f"{100 * v:+.3f}%"
 
 
+def _boundary_layers(est: dict[str, Any]) -> str:
+    """"; samples within 2 cell(s) of the clamp and 1 of the tip left out of the fits"."""
+    ends = [f"{est[k]} {end}" for k, end in (("clamp_cells", "cell(s) of the clamp"),
+                                            ("tip_cells", "of the tip")) if est.get(k)]
+    if ends and not est.get("clamp_cells"):
+        ends = [f"{est['tip_cells']} cell(s) of the tip"]
+    return f"; samples within {' and '.join(ends)} left out of the fits" if ends else ""
+
+
 def _profile_text(lat: dict[str, Any]) -> str:
     """How the scene's per-cell stiffness factors were given (empty for a homogeneous one)."""
     factors = lat.get("resolved_profile")
@@ -243,8 +252,7 @@ def _scene_section(metrics: dict[str, Any], rendered: bool) -> list[str]:
                         + f", noise std {meas['noise']:g} per coordinate, seed {meas['seed']}"],
         ["estimators", ", ".join(sc["estimators"]["use"])
          + (" (odd laws)" if sc["estimators"].get("odd") else "")
-         + (f"; samples within {sc['estimators']['clamp_cells']} cell(s) of the clamp left "
-            "out of the fits" if sc["estimators"].get("clamp_cells") else "")],
+         + _boundary_layers(sc["estimators"])],
         ["rod model", f"{metrics['model']} ({', '.join(metrics['models'])})"],
         ["versions", ", ".join(f"{k} {v}" for k, v in metrics.get("versions", {}).items())],
     ])

@@ -46,6 +46,8 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
     #                           # symmetric), for the estimators that take the option
     # clamp_cells = 0           # default 0: leave the samples within this many cells of the
     #                           # clamp (its boundary layer) out of the fits
+    # tip_cells = 0             # default 0: the same at the tip (under a tip moment its
+    #                           # layer bends less than the interior at the same moment)
     # output_error = "auto"     # default "auto": also fit the law through the forward
     #                           # solver (rodlaw.estimators.fit_output_error), linear or
     #                           # cubic as the polynomial estimator's degree; "linear", "cubic",
@@ -58,7 +60,8 @@ lattice, the measurement (noise, seed, section frames) and the estimators. The b
 ``[measurement] stations`` measures the centerline (and frames) at fewer stations than the
 lattice has layers: ``stations = n`` keeps every ``cells / (n - 1)``-th station, the clamp and
 the tip included, so ``n - 1`` must divide ``cells`` and ``n >= 5`` (with ``clamp_cells``, at
-least 5 measured stations must remain at ``s >= clamp_cells * spacing``). Only the inverse sees
+least 5 measured stations must remain at ``clamp_cells * spacing <= s <= L - tip_cells *
+spacing``). Only the inverse sees
 the fewer stations; the validation still compares the centerlines at every lattice station.
 
 The lattice's sizes (spacing, cells x spacing, stiffness x profile, and stiffness x spacing)
@@ -164,7 +167,8 @@ def builtin_scenes() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-BUILTIN_SCENES: tuple[str, ...] = ("kink", "paper", "rect3d", "sequence", "stiffening")
+BUILTIN_SCENES: tuple[str, ...] = ("kink", "paper", "rect3d", "sequence", "softening",
+                                   "stiffening")
 
 
 # ----------------------------------------------------------------------------- value checks
@@ -496,6 +500,12 @@ class Scene:
         0: all). The clamp is a boundary layer of the lattice, and the section-frame
         curvature feels it more than the centerline does: with ``frames = true`` one or two
         cells are worth leaving out. At least 5 samples per load case must remain.
+    tip_cells : int
+        Samples at ``s > L - tip_cells * spacing`` are left out of the fits (default 0). The
+        tip, where the load is applied, is a boundary layer too: under a tip moment its cells
+        bend less than the interior at the same moment, a spread of curvature at one moment
+        that a flexible law reads as a plateau (zero stiffness) at the top of its range.
+        ``clamp_cells + tip_cells <= cells - 5``.
     output_error : {"auto", "linear", "cubic", "quintic", "none"}
         Output-error estimation beside the sample-based estimators: the law family whose
         parameters are fitted by minimising the calibration centerlines' misfit through the
@@ -525,6 +535,7 @@ class Scene:
     estimators: tuple[str, ...] = None  # type: ignore[assignment]  # None: the shared default
     odd: bool = None  # type: ignore[assignment]  # None: the shared default
     clamp_cells: int = 0
+    tip_cells: int = 0
     output_error: str = "auto"
     output_error_field: str = "auto"
     source: str = field(default="python", compare=False)
@@ -573,6 +584,13 @@ class Scene:
                              f"(at least 5 of the {self.lattice.cells + 1} stations must remain "
                              f"for the fits), got {cc}")
         object.__setattr__(self, "clamp_cells", cc)
+        tc = _integer(self.tip_cells, "[estimators] tip_cells", 0)
+        if cc + tc > self.lattice.cells - 5:
+            raise SceneError(f"[estimators] tip_cells must be in [0, "
+                             f"{self.lattice.cells - 5 - cc}] (with clamp_cells = {cc}, at "
+                             f"least 5 of the {self.lattice.cells + 1} stations must remain "
+                             f"for the fits), got {tc}")
+        object.__setattr__(self, "tip_cells", tc)
         if self.output_error not in OUTPUT_ERROR_FAMILIES:
             raise SceneError(f"[estimators] output_error must be one of "
                              f"{', '.join(map(repr, OUTPUT_ERROR_FAMILIES))}, got "
@@ -602,13 +620,26 @@ class Scene:
                 f"lattice of {cells} cells (every k-th lattice station is measured, the clamp "
                 f"and the tip included, so stations - 1 must divide the cells), got {n}")
         step = cells // (n - 1)
-        left = n - math.ceil(self.clamp_cells / step)
+        left = n - math.ceil(self.clamp_cells / step) - math.ceil(self.tip_cells / step)
         if left < MIN_STATIONS:
             raise SceneError(
                 f"[measurement] stations = {n} leaves {left} measured station(s) beyond "
-                f"[estimators] clamp_cells = {self.clamp_cells} (one every {step} cells); at "
-                f"least {MIN_STATIONS} must remain for the fits: measure more stations or "
-                "lower clamp_cells")
+                f"[estimators] clamp_cells = {self.clamp_cells} and tip_cells = "
+                f"{self.tip_cells} (one every {step} cells); at least {MIN_STATIONS} must "
+                "remain for the fits: measure more stations or lower clamp_cells / tip_cells")
+
+    def fit_window(self) -> tuple[float, float]:
+        """The arc-length window of the samples the laws are fitted to (length units).
+
+        Returns
+        -------
+        (float, float)
+            ``(clamp_cells * spacing, (cells - tip_cells) * spacing)``: samples outside are
+            the clamp's and the tip's boundary layers (``[estimators] clamp_cells`` and
+            ``tip_cells``), left out of the fits.
+        """
+        h = float(self.lattice.spacing)
+        return self.clamp_cells * h, (self.lattice.cells - self.tip_cells) * h
 
     def station_index(self) -> np.ndarray:
         """Indices of the measured stations among the lattice's ``cells + 1`` stations.
@@ -655,7 +686,7 @@ class Scene:
             "validation": [ld.to_dict() for ld in self.validation],
             "measurement": self.measurement.to_dict(),
             "estimators": {"use": list(self.estimators), "odd": self.odd,
-                           "clamp_cells": self.clamp_cells,
+                           "clamp_cells": self.clamp_cells, "tip_cells": self.tip_cells,
                            "output_error": self.output_error,
                            "output_error_field": self.output_error_field},
         }
@@ -696,7 +727,7 @@ _LATTICE = ("cells", "section", "spacing", "stiffness", "profile", "sequence", "
 _PROFILE_TABLE = ("random", "seed", "gradient")
 _LOAD = ("force", "moment", "follower")
 _MEASUREMENT = ("noise", "seed", "frames", "stations")
-_ESTIMATORS = ("use", "odd", "clamp_cells", "output_error", "output_error_field")
+_ESTIMATORS = ("use", "odd", "clamp_cells", "tip_cells", "output_error", "output_error_field")
 #: Law families of ``[estimators] output_error`` ("none": not run).
 OUTPUT_ERROR_FAMILIES = ("auto", "linear", "cubic", "quintic", "none")
 
@@ -948,6 +979,7 @@ def _parse_scene(data: Mapping[str, Any], *, name: str | None, source: str,
                  validation=validation, measurement=measurement,
                  estimators=tuple(use) if use is not None else None,
                  odd=est.get("odd"), clamp_cells=est.get("clamp_cells", 0),
+                 tip_cells=est.get("tip_cells", 0),
                  output_error=est.get("output_error", "auto"),
                  output_error_field=est.get("output_error_field", "auto"),
                  source=source)
