@@ -68,6 +68,9 @@ def test_in_process_run_writes_everything_and_resumes(tmp_path: Path) -> None:
     for key in ("stiffness_at_zero", "band", "n_cells"):
         assert all(key in row for row in saved["types"].values())
     assert (out / "types.png").stat().st_size > 1000 and (out / "report.md").is_file()
+    assert saved["pooling"]["model"] in ("types", "clamp", "context")
+    assert set(saved["pooling"]["selection"]["models"]) == {"types", "clamp", "context"}
+    assert f"Joint model: `{saved['pooling']['model']}`" in (out / "report.md").read_text()
     # a rerun skips every finished sequence and gives the same table
     again = run_library(library(), out, workers=0, progress=lines.append)
     assert again["timings"]["ran"] == 0 and again["timings"]["skipped"] == 12
@@ -170,7 +173,11 @@ def test_local_cluster_survives_a_killed_worker(tmp_path: Path) -> None:
 def test_scaling_chart(tmp_path: Path) -> None:
     from rodlaw.bench.library import measure_scaling
 
-    rows = measure_scaling(library(count=4), tmp_path, workers=(0,))
+    rows = measure_scaling(library(count=4), tmp_path, workers=(0,), repeats=2)
     assert [r["workers"] for r in rows] == [0] and rows[0]["total"] > 0
+    lo, hi = rows[0]["total_range"]
+    assert rows[0]["repeats"] == 2 and lo <= rows[0]["total"] <= hi
+    with pytest.raises(ValueError, match="repeats must be an integer >= 1"):
+        measure_scaling(library(count=4), tmp_path, workers=(0,), repeats=0)
     assert (tmp_path / "scaling-library.png").stat().st_size > 1000
     assert (tmp_path / "workers-0" / "library.json").is_file()

@@ -214,6 +214,16 @@ def test_joint_pooling(finished: tuple[Library, list[dict[str, Any]]]) -> None:
     train, test = lib.split()
     joint = pool_joint([recs[i] for i in train], length=lib.length)
     assert "Gauss-Newton" in joint.method and joint.n_sequences == 9
+    # nine sequences do not support one factor per interface: its left-out misfit is the
+    # largest (measured 1.2e-4 L against 6.1e-5 for the clamp model), so it is not kept
+    sel = joint.selection["models"]
+    assert set(sel) == {"types", "clamp", "context"} and joint.model != "context"
+    assert not sel["context"]["within_one_se"] and sel[joint.model]["within_one_se"]
+    assert ("clamp" in joint.terms) == (joint.model == "clamp")
+    plain = pool_joint([recs[i] for i in train], length=lib.length, model="types")
+    assert plain.model == "types" and plain.terms == {} and plain.selection["models"] == {}
+    with pytest.raises(ValueError, match="model must be 'auto' or one of"):
+        pool_joint([recs[i] for i in train], length=lib.length, model="neighbours")
     table = truth_table(joint, lib.types, reference_stiffness(lib.task_spec()))
     for letter, row in table.items():
         assert abs(row["ratio_error"]) < JOINT_RATIO_TOL, (letter, row)
@@ -312,10 +322,13 @@ def test_dinucleotide_library_pools_one_law_per_step() -> None:
     for i in test:
         (row,) = predict_holdout(joint, recs[i], spec)
         assert 0 < row["centerline_rms_error"] < STEP_HOLDOUT_TOL
-    # a new sequence: the steps come from the library document
-    doc = {"types": joint.types, "library": lib.to_dict()}
+    # a new sequence: the steps (and the joint model's factors) come from the library document
+    doc = {"types": joint.types, "terms": joint.terms, "library": lib.to_dict()}
     sol = predict_sequence(doc, "ACCA" * 2 + "A", (0.0, 0.004, 0.0))
     assert sol.positions.shape == (9, 3)
+    same = predict_sequence(joint, "ACCA" * 2 + "A", (0.0, 0.004, 0.0), length=lib.length,
+                            steps="dinucleotide")
+    np.testing.assert_array_equal(sol.positions, same.positions)
     with pytest.raises(ValueError, match="no stiffness for letter"):
         predict_sequence(doc, "ACGA" * 2 + "A", (0.0, 0.004, 0.0))  # 'CG', 'GA': no steps
     with pytest.raises(LibraryError, match=r"sequence 1 has step\(s\) 'AG'"):

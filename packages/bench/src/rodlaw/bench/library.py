@@ -34,7 +34,7 @@ import statistics
 import sys
 import time
 import uuid
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -326,8 +326,11 @@ def run_library(library: Any, out: str | os.PathLike[str] | None = None, *,
     doc: dict[str, Any] = {
         "library": lib.to_dict(),
         "types": truth_table(pooled, lib.types, ei_ref),
+        "terms": pooled.terms,
         "pooling": {"method": pooled.method, "n_sequences": pooled.n_sequences,
-                    "level": pooled.level, "reference_EI_interior_homogeneous": ei_ref,
+                    "level": pooled.level, "model": pooled.model,
+                    "selection": pooled.selection,
+                    "reference_EI_interior_homogeneous": ei_ref,
                     "ratio": "EI / geometric mean of the letters' EI, against the factors' "
                              "factor / geometric mean"},
         "types_average": {"method": average.method,
@@ -364,25 +367,51 @@ def run_library(library: Any, out: str | os.PathLike[str] | None = None, *,
 
 
 def measure_scaling(library: Any, out: str | os.PathLike[str], *,
-                    workers: tuple[int, ...] = (1, 2), progress: Progress | None = None
-                    ) -> list[dict[str, Any]]:
-    """Run a library once per local worker count (``force``) and chart wall time and memory.
+                    workers: tuple[int, ...] = (1, 2), repeats: int = 1,
+                    progress: Progress | None = None) -> list[dict[str, Any]]:
+    """Run a library ``repeats`` times per local worker count (``force``) and chart wall
+    time and memory.
 
     Parameters
     ----------
     library : Library or path-like
     out : path-like
-        Folder: one run per count in ``workers-<n>/`` and the chart ``scaling-library.png``.
+        Folder: the runs in ``workers-<n>/`` (the last repeat's results) and the chart
+        ``scaling-library.png`` (medians, min-max bars).
     workers : tuple of int
         Local worker counts (0: in process).
+    repeats : int >= 1
+        Runs per count (each recomputes every sequence).
     progress : callable, optional
 
     Returns
     -------
     list of dict
-        Per count: workers, total, tasks_wall, pool, task_median (s), worker_memory_mb (MB per
-        worker, the largest).
+        Per count: ``workers``, ``repeats``; medians ``total``, ``tasks_wall``, ``pool``,
+        ``task_median`` (s) with ``total_range`` and ``tasks_wall_range`` ([min, max]);
+        ``worker_memory_mb`` (MB per worker, the largest over the runs).
     """
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}")
+    root = Path(out)
+    rows = []
+    for n in workers:
+        runs = [run_library(library, root / f"workers-{n}", workers=n, force=True,
+                            progress=progress)["timings"] for _ in range(repeats)]
+        mem = [v for tm in runs for v in (tm.get("worker_memory_mb") or {}).values()]
+        row: dict[str, Any] = {"workers": n, "repeats": repeats,
+                               "worker_memory_mb": max(mem) if mem else None}
+        for key in ("total", "tasks_wall", "pool", "task_median"):
+            row[key] = statistics.median(tm[key] for tm in runs)
+        for key in ("total", "tasks_wall"):
+            row[f"{key}_range"] = [min(tm[key] for tm in runs), max(tm[key] for tm in runs)]
+        rows.append(row)
+    _scaling_chart(rows, root / "scaling-library.png")
+    return rows
+
+
+def _scaling_chart(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
+    """``scaling-library.png``: median wall time (min-max bars) against the workers."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -390,21 +419,16 @@ def measure_scaling(library: Any, out: str | os.PathLike[str], *,
 
     from rodlaw.core import atomic_file
 
-    root = Path(out)
-    rows = []
-    for n in workers:
-        doc = run_library(library, root / f"workers-{n}", workers=n, force=True,
-                          progress=progress)
-        tm = doc["timings"]
-        mem = tm.get("worker_memory_mb") or {}
-        rows.append({"workers": n, "total": tm["total"], "tasks_wall": tm["tasks_wall"],
-                     "pool": tm["pool"], "task_median": tm["task_median"],
-                     "worker_memory_mb": max(mem.values()) if mem else None})
     fig, ax = plt.subplots(figsize=(5, 3.5))
     try:
         x = [r["workers"] for r in rows]
-        ax.plot(x, [r["total"] for r in rows], "o-", label="total")
-        ax.plot(x, [r["tasks_wall"] for r in rows], "s--", label="tasks (wall)")
+        for key, fmt, label in (("total", "o-", "total"), ("tasks_wall", "s--",
+                                                           "tasks (wall)")):
+            y = [r[key] for r in rows]
+            err = [[v - r[f"{key}_range"][0] for v, r in zip(y, rows, strict=True)],
+                   [r[f"{key}_range"][1] - v for v, r in zip(y, rows, strict=True)]]
+            ax.errorbar(x, y, yerr=err, fmt=fmt, capsize=4,
+                        label=f"{label}, median of {rows[0]['repeats']}")
         ax.set_xticks(x)
         ax.set_xlabel("local worker processes")
         ax.set_ylabel("seconds")
@@ -416,11 +440,10 @@ def measure_scaling(library: Any, out: str | os.PathLike[str], *,
                             xytext=(4, 6), fontsize=8)
         ax.legend()
         fig.tight_layout()
-        with atomic_file(root / "scaling-library.png") as tmp:
+        with atomic_file(path) as tmp:
             fig.savefig(tmp, dpi=100, format="png")
     finally:
         plt.close(fig)
-    return rows
 
 
 def _summary(i: int, r: Mapping[str, Any], name: str, held_out: bool) -> dict[str, Any]:
@@ -498,6 +521,7 @@ def _report(doc: Mapping[str, Any]) -> str:
     average_errors = ", ".join(
         f"{k} {_fmt(None if v['ratio_error'] is None else 100 * v['ratio_error'], '.2f')}%"
         for k, v in sorted(doc["types_average"]["types"].items()))
+    lines += _terms_lines(doc)
     lines += ["", "For comparison, the ratio errors of the precision-weighted average of the "
               f"sequences' own fits: {average_errors}; of the sample-based pooling (one "
               f"least-squares fit of the inverse's samples): {sample_errors}.", "",
@@ -513,6 +537,24 @@ def _report(doc: Mapping[str, Any]) -> str:
                                       for f in doc["failed"]] + [""]
     lines += ["![pooled stiffness per letter](types.png)", ""]
     return "\n".join(lines)
+
+
+def _terms_lines(doc: Mapping[str, Any]) -> list[str]:
+    """The joint model's choice and its other factors (clamp, interfaces) for the report."""
+    pooling, terms = doc["pooling"], doc.get("terms") or {}
+    models = (pooling.get("selection") or {}).get("models") or {}
+    lines = ["", f"Joint model: `{pooling.get('model', 'types')}`"
+             + (" (leave-one-sequence-out calibration misfit, RMS / L: "
+                + ", ".join(f"{k} {_fmt(v['rms'], '.3g')} with {v['parameters']} parameters"
+                            for k, v in models.items()) + "; the fewest parameters within one "
+                "paired standard error of the best)" if models else "") + "."]
+    rows = ([("clamp cell", terms["clamp"])] if terms.get("clamp") else []) + sorted(
+        (f"interface {k}", v) for k, v in (terms.get("context") or {}).items())
+    if rows:
+        lines += ["", "| factor | value | band | sequences |", "|---|---|---|---|"]
+        lines += [f"| {k} | {_fmt(v['factor'], '.5f')} | [{_fmt(v['band'][0], '.5f')}, "
+                  f"{_fmt(v['band'][1], '.5f')}] | {v['n_sequences']} |" for k, v in rows]
+    return lines
 
 
 # ----------------------------------------------------------------------------- the command

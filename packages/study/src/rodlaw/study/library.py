@@ -709,12 +709,25 @@ class PooledTypes:
     n_sequences : int
         Sequences pooled.
     level : float
+    model : str
+        The joint model (:data:`rodlaw.study.joint_model.JOINT_MODELS`; ``"types"`` for the
+        other poolings).
+    terms : dict
+        The joint model's other factors, each ``{"factor", "band", "n_sequences"}``:
+        ``clamp`` (the clamp cell's EI over its type's) and ``context`` (per interface
+        ``"A-C"``, the factor shared by its two cells, half each). Empty: none.
+    selection : dict
+        ``models`` (each joint model's left-out misfit, :func:`rodlaw.study.joint_model.
+        choose_model`) and ``skipped`` (models the sequences do not determine, why).
     """
 
     types: dict[str, dict[str, Any]]
     method: str
     n_sequences: int
     level: float = LEVEL
+    model: str = "types"
+    terms: dict[str, Any] = field(default_factory=dict)
+    selection: dict[str, Any] = field(default_factory=dict)
 
     def stiffness(self, sequence: Sequence[str]) -> np.ndarray:
         """EI per cell of ``sequence``, the type of each cell (:func:`cell_types`; a string:
@@ -731,11 +744,15 @@ class PooledTypes:
             raise ValueError(f"the pooled law has no stiffness for letter(s) "
                              f"{', '.join(map(repr, missing))} (not in any training sequence, "
                              f"or never identified)")
-        return np.array([self.types[c]["stiffness_at_zero"] for c in sequence], dtype=float)
+        from .joint_model import apply_terms
+
+        return apply_terms(list(sequence), [self.types[c]["stiffness_at_zero"]
+                                            for c in sequence], self.terms)
 
     def to_dict(self) -> dict[str, Any]:
         """``library.json["types"]`` and the method (JSON-ready)."""
         return {"types": self.types, "method": self.method, "n_sequences": self.n_sequences,
+                "model": self.model, "terms": self.terms, "selection": self.selection,
                 "level": self.level}
 
 
@@ -841,14 +858,17 @@ def pool_fits(records: Sequence[Mapping[str, Any]], *, level: float = LEVEL,
 
 def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
                start: PooledTypes | None = None, max_iter: int = 8, xtol: float = 1e-6,
-               level: float = LEVEL) -> PooledTypes:
-    """One EI per letter fitted to every training sequence's calibration centerlines at once.
+               level: float = LEVEL, model: str = "auto") -> PooledTypes:
+    """One EI per type fitted to every training sequence's calibration centerlines at once.
 
-    Gauss-Newton on ``theta = log EI`` per letter: the residuals of all sequences and loads,
-    ``(r_rod(s_i) - points_i) / L``, stacked; each sequence's exact Jacobian with respect to
-    its cells' log EI (:func:`rodlaw.rod.planar_sensitivity`) mapped to the letters by its
-    own labels. The band is a jackknife over sequences from the normal equations at the
-    optimum (leave one sequence out: one Gauss-Newton step from the optimum).
+    Gauss-Newton on the parameters ``theta`` of each cell's log EI
+    (:func:`rodlaw.study.joint_model.design`: one per type, and with ``"clamp"`` the clamp
+    cell's factor, with ``"context"`` also one per interface of different types): the
+    residuals of all sequences and loads, ``(r_rod(s_i) - points_i) / L``, stacked; each
+    sequence's exact Jacobian with respect to its cells' log EI
+    (:func:`rodlaw.rod.planar_sensitivity`) mapped by its own design. The band is a
+    jackknife over sequences from the normal equations at the optimum (leave one sequence
+    out: one Gauss-Newton step from the optimum).
 
     Parameters
     ----------
@@ -863,55 +883,107 @@ def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
     xtol : float
         Converged when the largest step in log EI is below it.
     level : float
+    model : {"auto", "types", "clamp", "context"}
+        ``"auto"``: each of :data:`rodlaw.study.joint_model.JOINT_MODELS` fitted, the one
+        kept with the fewest parameters whose leave-one-sequence-out calibration misfit is
+        within one paired standard error of the smallest
+        (:func:`rodlaw.study.joint_model.choose_model`).
 
     Returns
     -------
     PooledTypes
+        With ``model``, ``terms`` (the clamp's and the interfaces' factors with bands) and
+        ``selection`` (each model's left-out misfit).
 
     Raises
     ------
     ValueError
-        No usable record.
+        No usable record, an unknown model, or a model the sequences do not determine.
     """
+    from .joint_model import JOINT_MODELS, choose_model
+
+    if model != "auto" and model not in JOINT_MODELS:
+        raise ValueError(f"model must be 'auto' or one of {', '.join(map(repr, JOINT_MODELS))}"
+                         f", got {model!r}")
     ok = [r for r in records if r.get("status") == "ok" and r.get("shapes")]
     if not ok:
         raise ValueError("no finished sequence with shapes to pool")
     first = start or pool_fits(ok, level=level)
     letters = sorted(k for k, v in first.types.items() if v.get("stiffness_at_zero"))
     theta = np.log([first.types[k]["stiffness_at_zero"] for k in letters])
-    maps = []
-    for r in ok:
-        seq = r.get("cell_types") or r["sequence"]
-        T = np.zeros((len(seq), len(letters)))
-        T[np.arange(len(seq)), [letters.index(c) for c in seq]] = 1.0
-        maps.append(T)
-    n = len(ok)
+    cts = [r.get("cell_types") or list(r["sequence"]) for r in ok]
     states: list[list[Any]] = [[None] * len(r["shapes"]) for r in ok]
+    fits, skipped = {}, {}
+    for name in (JOINT_MODELS if model == "auto" else (model,)):
+        try:
+            fits[name] = _fit_joint(ok, cts, letters, name, theta, length, states,
+                                    max_iter, xtol)
+        except np.linalg.LinAlgError as exc:
+            if model != "auto" or name == "types":
+                raise ValueError(f"the {name!r} joint model is not determined by these "
+                                 f"{len(ok)} sequences ({exc}): pool more sequences") from None
+            skipped[name] = f"not determined by these {len(ok)} sequences: {exc}"
+            continue
+        theta = fits[name]["theta"]
+    chosen, table = (choose_model({k: f["scores"] for k, f in fits.items()},
+                                  {k: f["theta"].size for k, f in fits.items()})
+                     if model == "auto" else (model, {}))
+    return _joint_result(fits[chosen], chosen, first, letters, level, table, skipped, length)
 
-    def normal(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        return _joint_normal(ok, maps, theta, length, states)
 
-    G, b, phi = normal(theta)
+def _fit_joint(ok: Sequence[Mapping[str, Any]], cts: Sequence[Sequence[str]],
+               letters: Sequence[str], name: str, start: np.ndarray, length: float,
+               states: list[list[Any]], max_iter: int, xtol: float) -> dict[str, Any]:
+    """Gauss-Newton of one joint model from ``start`` (its leading parameters; the others
+    from 0); raises LinAlgError where the sequences do not determine the model."""
+    from .joint_model import design, leave_one_out_scores
+
+    maps, columns = design(cts, letters, name)
+    theta = np.zeros(len(columns))
+    theta[:start.size] = start[:len(columns)]
+    G, b, phi, R, Js = _joint_normal(ok, maps, theta, length, states)
+    Gs = G.sum(axis=0)
+    if np.linalg.cond(Gs) > 1e12:
+        raise np.linalg.LinAlgError(f"{len(columns)} parameters, condition number of the "
+                                    f"normal equations {np.linalg.cond(Gs):.2g}")
     iterations = 0
     for iterations in range(1, max_iter + 1):  # noqa: B007 (reported below)
         step = np.linalg.solve(G.sum(axis=0), b.sum(axis=0))
-        t_new = theta + step
-        G_new, b_new, phi_new = normal(t_new)
-        if phi_new > phi:  # no descent: keep the best
+        new = _joint_normal(ok, maps, theta + step, length, states)
+        if new[2] > phi:  # no descent: keep the best
             break
-        theta, G, b, phi = t_new, G_new, b_new, phi_new
+        theta = theta + step
+        G, b, phi, R, Js = new
         if np.max(np.abs(step)) < xtol:
             break
-    stations = max(sum(len(sh["s"]) for r in ok for sh in r["shapes"]), 1)
-    out = _joint_table(theta, G, b, maps, letters, level)
+    return {"theta": theta, "G": G, "b": b, "phi": phi, "iterations": iterations,
+            "maps": maps, "columns": columns,
+            "scores": leave_one_out_scores(G, b, R, Js)}
+
+
+def _joint_result(fit: Mapping[str, Any], name: str, first: PooledTypes,
+                  letters: Sequence[str], level: float, table: Mapping[str, Any],
+                  skipped: Mapping[str, str], length: float) -> PooledTypes:
+    """The chosen joint fit as a :class:`PooledTypes`."""
+    ok_n = len(fit["maps"])
+    stations = max(sum(T.shape[0] + 1 for T in fit["maps"]), 1)
+    out, terms = _joint_table(fit["theta"], fit["G"], fit["b"], fit["maps"], fit["columns"],
+                              len(letters), level)
     for letter, row in first.types.items():
         out.setdefault(letter, dict(row))
-    return PooledTypes(types=out, n_sequences=n, level=level,
-                       method=f"joint output-error fit: one EI per letter through the forward "
-                              f"solver over every training sequence's calibration centerlines "
-                              f"(Gauss-Newton, {iterations} iteration(s), station RMS misfit "
-                              f"{math.sqrt(phi / stations):.3g} L); jackknife over sequences, "
-                              "Student t, log scale")
+    what = {"types": "one EI per type", "clamp": "one EI per type and the clamp cell's factor",
+            "context": "one EI per type, the clamp cell's factor and one factor per interface "
+                       "of different types"}[name]
+    chosen = (f"; model {name!r} by leave-one-sequence-out calibration misfit + paired 1-SE "
+              f"rule, fewest parameters" if table else f"; model {name!r}, as given")
+    return PooledTypes(
+        types=out, n_sequences=ok_n, level=level, model=name, terms=terms,
+        selection={"models": dict(table), "skipped": dict(skipped)},
+        method=f"joint output-error fit: {what} through the forward solver over every "
+               f"training sequence's calibration centerlines (Gauss-Newton, "
+               f"{fit['iterations']} iteration(s), RMS misfit "
+               f"{math.sqrt(fit['phi'] / (3 * stations)):.3g} L){chosen}; jackknife over "
+               "sequences, Student t, log scale")
 
 
 def _typed_normal(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
@@ -948,41 +1020,49 @@ def _typed_normal(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
 
 def _joint_normal(ok: Sequence[Mapping[str, Any]], maps: Sequence[np.ndarray],
                   theta: np.ndarray, length: float, states: list[list[Any]]
-                  ) -> tuple[np.ndarray, np.ndarray, float]:
-    """Per sequence, the Gauss-Newton normal equations ``G_j``, ``b_j`` of the letters' log
-    EI ``theta`` (the exact Jacobians mapped through each sequence's 0/1 map ``maps[j]``), and
-    the total squared misfit; ``states`` warm-starts each solve (updated)."""
+                  ) -> tuple[np.ndarray, np.ndarray, float, list[np.ndarray], list[np.ndarray]]:
+    """Per sequence, the Gauss-Newton normal equations ``G_j``, ``b_j`` of the parameters
+    ``theta`` (each cell's log EI is ``maps[j] @ theta``; the exact Jacobians mapped through
+    it), the total squared misfit, and each sequence's residual vector and Jacobian;
+    ``states`` warm-starts each solve (updated)."""
     from rodlaw.rod import LinearLaw, PiecewiseLaw, Rod, planar_sensitivity
 
     n, p = len(ok), theta.size
     G = np.zeros((n, p, p))
     b = np.zeros((n, p))
     phi = 0.0
+    R: list[np.ndarray] = []
+    Js: list[np.ndarray] = []
     for j, (r, T) in enumerate(zip(ok, maps, strict=True)):
-        ei = T @ np.exp(theta)
+        ei = np.exp(T @ theta)
         law = PiecewiseLaw.linear(np.linspace(0.0, length, T.shape[0] + 1), ei)
         rod = Rod(length=length, bending=(law, law), torsion=LinearLaw(float(ei.mean())))
+        res_j, jac_j = [], []
         for k, sh in enumerate(r["shapes"]):
             sol, jac = planar_sensitivity(rod, sh["force"], sh["moment"],
                                           np.asarray(sh["s"], float), initial=states[j][k])
             states[j][k] = sol
-            res = ((sol.positions - np.asarray(sh["points"], float)) / length).ravel()
-            J = (jac.reshape(-1, T.shape[0]) / length) @ T
-            G[j] += J.T @ J
-            b[j] -= J.T @ res
-            phi += float(res @ res)
-    return G, b, phi
+            res_j.append(((sol.positions - np.asarray(sh["points"], float)) / length).ravel())
+            jac_j.append((jac.reshape(-1, T.shape[0]) / length) @ T)
+        res, J = np.concatenate(res_j), np.vstack(jac_j)
+        G[j] = J.T @ J
+        b[j] = -J.T @ res
+        phi += float(res @ res)
+        R.append(res)
+        Js.append(J)
+    return G, b, phi, R, Js
 
 
 def _joint_table(theta: np.ndarray, G: np.ndarray, b: np.ndarray,
-                 maps: Sequence[np.ndarray], letters: Sequence[str], level: float
-                 ) -> dict[str, dict[str, Any]]:
-    """The pooled letters' table at the optimum ``theta``: EI with the jackknife band over
-    sequences (each left out by one Gauss-Newton step from the optimum)."""
+                 maps: Sequence[np.ndarray], columns: Sequence[str], n_types: int,
+                 level: float) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+    """The pooled types' table and the other parameters' factors (``terms``) at the optimum
+    ``theta``, each with the jackknife band over sequences (each left out by one
+    Gauss-Newton step from the optimum)."""
     n = len(maps)
     Gs, bs = G.sum(axis=0), b.sum(axis=0)
-    loo = np.full((n, len(letters)), np.nan)
-    present = np.array([T.sum(axis=0) > 0 for T in maps])
+    loo = np.full((n, len(columns)), np.nan)
+    present = np.array([np.any(T != 0, axis=0) for T in maps])
     for j in range(n):
         try:
             loo[j] = theta + np.linalg.solve(Gs - G[j], bs - b[j])
@@ -990,16 +1070,27 @@ def _joint_table(theta: np.ndarray, G: np.ndarray, b: np.ndarray,
             continue
     loo[~present] = np.nan
     _, se = _jackknife(loo)
-    out: dict[str, dict[str, Any]] = {}
-    for k, letter in enumerate(letters):
+    rows: dict[str, dict[str, Any]] = {}
+    for k, name in enumerate(columns):
         nk = int(present[:, k].sum())
         z = _t_quantile(level, nk - 1)
-        ei = float(np.exp(theta[k]))
-        out[letter] = {"stiffness_at_zero": ei,
-                       "band": [ei * math.exp(-z * se[k]), ei * math.exp(z * se[k])]
-                       if nk > 1 else [None, None],
-                       "n_cells": int(sum(T[:, k].sum() for T in maps)), "n_sequences": nk}
-    return out
+        v = float(np.exp(theta[k]))
+        rows[name] = {"band": [v * math.exp(-z * se[k]), v * math.exp(z * se[k])]
+                      if nk > 1 else [None, None], "n_sequences": nk, "value": v,
+                      "n_cells": int(sum(np.count_nonzero(T[:, k]) for T in maps))}
+    out = {}
+    for name in columns[:n_types]:
+        r = rows[name]
+        out[name] = {"stiffness_at_zero": r["value"], "band": r["band"],
+                     "n_cells": r["n_cells"], "n_sequences": r["n_sequences"]}
+    extra = {c: {"factor": rows[c]["value"], "band": rows[c]["band"],
+                 "n_sequences": rows[c]["n_sequences"]} for c in columns[n_types:]}
+    terms: dict[str, Any] = {}
+    if "clamp" in extra:
+        terms["clamp"] = extra.pop("clamp")
+    if extra:
+        terms["context"] = extra
+    return out, terms
 
 
 def pool_types(samples_by_sequence: Sequence[Sequence[Mapping[str, Any]]],
@@ -1087,7 +1178,8 @@ def predict_holdout(pooled: PooledTypes | Mapping[str, Any], record: Mapping[str
 
     Parameters
     ----------
-    pooled : PooledTypes or its ``types`` dict
+    pooled : PooledTypes, a ``library.json`` document (its ``types`` and ``terms``) or a
+        ``{type: {"stiffness_at_zero": EI}}`` table
     record : mapping
         The sequence's :func:`run_sequence` result (``status == "ok"``).
     spec : mapping
@@ -1104,8 +1196,7 @@ def predict_holdout(pooled: PooledTypes | Mapping[str, Any], record: Mapping[str
 
     from .pipeline import ROD_ATOL, ROD_RTOL
 
-    pooled_types = pooled.types if isinstance(pooled, PooledTypes) else pooled
-    table = PooledTypes(types=dict(pooled_types), method="", n_sequences=0)
+    table = _as_table(pooled)
     lat = spec["scene"]["lattice"]
     length = float(lat["cells"] * lat["spacing"])
     ei = table.stiffness(record.get("cell_types") or record["sequence"])
@@ -1167,34 +1258,40 @@ def predict_sequence(table: PooledTypes | Mapping[str, Any], sequence: str, forc
 
     from .pipeline import ROD_ATOL, ROD_RTOL
 
-    if isinstance(table, PooledTypes):
-        types: Mapping[str, Any] = table.types
-    elif isinstance(table, Mapping) and isinstance(table.get("types"), Mapping):
-        types = table["types"]
+    if isinstance(table, Mapping) and isinstance(table.get("types"), Mapping):
         if steps is None:
             steps = (table.get("library") or {}).get("steps")
         if length is None:
             lat = ((table.get("library") or {}).get("scene") or {}).get("lattice") or {}
             if "cells" in lat:
                 length = float(lat["cells"]) * float(lat.get("spacing", 1.0))
-    elif isinstance(table, Mapping):
-        types = table
-    else:
-        raise ValueError(f"table must be a PooledTypes, a library.json document or a letter "
-                         f"table, got {type(table).__name__}")
+    pooled = _as_table(table)
     if not isinstance(sequence, str) or not sequence:
         raise ValueError(f"sequence must be a non-empty string of letters, got {sequence!r}")
     if length is None or not (isinstance(length, int | float) and math.isfinite(length)
                               and length > 0):
         raise ValueError(f"length must be a finite number > 0 (the rod's length), got "
                          f"{length!r}")
-    ei = PooledTypes(types=dict(types), method="", n_sequences=0).stiffness(
-        cell_types(sequence, steps or "cell"))
+    ei = pooled.stiffness(cell_types(sequence, steps or "cell"))
     edges = np.linspace(0.0, float(length), ei.size + 1)
     law = PiecewiseLaw.linear(edges, ei)
     rod = Rod(length=float(length), bending=(law, law), torsion=LinearLaw(float(np.mean(ei))))
     return solve_forward(rod, force=force, moment=moment, rtol=ROD_RTOL, atol=ROD_ATOL,
                          stations=edges if stations is None else stations)
+
+
+def _as_table(table: PooledTypes | Mapping[str, Any]) -> PooledTypes:
+    """A pooled law from a :class:`PooledTypes`, a ``library.json`` document (``types`` and
+    ``terms``) or a bare ``{type: {"stiffness_at_zero": EI}}`` table."""
+    if isinstance(table, PooledTypes):
+        return table
+    if not isinstance(table, Mapping):
+        raise ValueError(f"table must be a PooledTypes, a library.json document or a type "
+                         f"table, got {type(table).__name__}")
+    if isinstance(table.get("types"), Mapping):
+        return PooledTypes(types=dict(table["types"]), method="", n_sequences=0,
+                           terms=dict(table.get("terms") or {}))
+    return PooledTypes(types=dict(table), method="", n_sequences=0)
 
 
 def reference_stiffness(spec: Mapping[str, Any]) -> float:
