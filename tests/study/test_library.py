@@ -274,6 +274,25 @@ def test_predict_sequence_with_a_pooled_table_and_the_estimate_command(tmp_path)
     assert _json.loads(out.getvalue())["parameter"] == "--sequence"
 
 
+def test_a_failed_own_fit_keeps_the_sequence_for_the_joint_fit(monkeypatch) -> None:
+    import rodlaw.study.library as library
+
+    def fails(*args: Any, **kwargs: Any) -> None:
+        raise RuntimeError("no convergence, for the test")
+
+    lib = Library.from_dict(SMALL)
+    monkeypatch.setattr(library, "_typed_fit", fails)
+    rec = run_sequence(lib.task_spec(), 0, lib.sequences[0])
+    assert rec["status"] == "ok" and rec["fit"] is None and rec["shapes"]
+    assert rec["fit_error"] == "RuntimeError: no convergence, for the test"
+    with pytest.raises(ValueError, match="no finished sequence to pool"):
+        pool_fits([rec])  # the average needs the sequence's own fit; the joint fit does not
+    monkeypatch.undo()
+    other = run_sequence(lib.task_spec(), 1, lib.sequences[1])
+    joint = pool_joint([rec, other], length=lib.length, model="types")
+    assert joint.n_sequences == 2 and pool_fits([rec, other]).n_sequences == 1
+
+
 # ------------------------------------------------------------------ dinucleotide steps
 #: Four step types over the alphabet "AC" (cgDNA's per-dinucleotide stiffness, in miniature).
 STEPS = {"AA": 0.7, "AC": 1.2, "CA": 0.9, "CC": 1.3}

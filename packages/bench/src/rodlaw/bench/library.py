@@ -346,6 +346,9 @@ def run_library(library: Any, out: str | os.PathLike[str] | None = None, *,
             "within_target": sum(e <= HOLDOUT_TARGET for e in errors)},
         "sequences": [_summary(i, r, names[i], i in test) for i, r in sorted(records.items())],
         "failed": failed,
+        "fit_failed": [{"index": i, "sequence": r["sequence"], "reason": r.get("fit_error")}
+                       for i, r in sorted(records.items())
+                       if r.get("status") == "ok" and not r.get("fit")],
         "converged": not failed,
         "timings": {"total": None, "tasks_wall": t_tasks, "pool": t_pool,
                     "holdout": t_holdout, "task_median": statistics.median(costs)
@@ -535,6 +538,12 @@ def _report(doc: Mapping[str, Any]) -> str:
     if doc["failed"]:
         lines += ["## Failed", ""] + [f"- {f['index']} `{f['sequence']}`: {f['reason']}"
                                       for f in doc["failed"]] + [""]
+    if doc.get("fit_failed"):
+        lines += ["## Own fit failed (the shapes are pooled)", "",
+                  "The sequence's own typed fit (a diagnostic, and the average pooling's "
+                  "input) did not converge; its lattice solved and its shapes enter the joint "
+                  "fit.", ""] + [f"- {f['index']} `{f['sequence']}`: {f['reason']}"
+                                 for f in doc["fit_failed"]] + [""]
     lines += ["![pooled stiffness per letter](types.png)", ""]
     return "\n".join(lines)
 

@@ -546,14 +546,17 @@ def run_sequence(spec: Mapping[str, Any], index: int, sequence: str) -> dict[str
     Returns
     -------
     dict
-        JSON-ready: ``index``, ``sequence``, ``key``, ``status`` (``"ok"``/``"failed"``),
+        JSON-ready: ``index``, ``sequence``, ``cell_types`` (the type of each cell,
+        :func:`cell_types`), ``key``, ``status`` (``"ok"``/``"failed"``),
         ``reason``, ``seconds``, ``steps`` (seconds of ``lattice``, ``fit``), ``calibration``
         (per load: force, moment, iterations, tip_displacement), ``fit`` (the sequence's own
         typed output-error fit: ``types`` {letter: {stiffness, log_sd, n_cells, identified}},
-        ``centerline_rms``, ``iterations``), ``samples`` (the inverse's law samples per
-        calibration load: s, kappa, moment, weight), ``shapes`` (the measured calibration
-        centerlines: s, points, force, moment) and ``validation`` (per validation load:
-        force, moment, s, points of the lattice's centerline).
+        ``centerline_rms``, ``iterations``; None with ``fit_error`` the reason where it
+        failed: the sequence stays ``"ok"``, its shapes are pooled by :func:`pool_joint`),
+        ``samples`` (the inverse's law samples per calibration load: s, kappa, moment,
+        weight), ``shapes`` (the measured calibration centerlines: s, points, force, moment)
+        and ``validation`` (per validation load: force, moment, s, points of the lattice's
+        centerline).
     """
     from .pipeline import StudyConvergenceError
 
@@ -610,7 +613,13 @@ def _run_steps(spec: Mapping[str, Any], index: int, sequence: str, rec: dict[str
                     "points": np.asarray(vc, float)})
     steps["lattice"] = time.perf_counter() - t
     t = time.perf_counter()
-    rec["fit"] = _typed_fit(scene, measured, rec["cell_types"])
+    try:  # the sequence's own fit: a diagnostic and the pooling's start; its shapes pool anyway
+        rec["fit"] = _typed_fit(scene, measured, rec["cell_types"])
+    except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        rec["fit"] = None
+        rec["fit_error"] = f"{type(exc).__name__}: {exc}"
+        log.warning("sequence %d (%s): its own typed fit failed (its shapes are still "
+                    "pooled): %s", index, sequence, rec["fit_error"])
     steps["fit"] = time.perf_counter() - t
     rec.update(status="ok", calibration=cal, samples=samples, shapes=shapes,
                validation=val)
@@ -766,7 +775,8 @@ def _jackknife(estimates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(mean of the leave-one-out estimates, jackknife standard error), per column; rows are
     the leave-one-out estimates (NaN where undefined)."""
     n = np.sum(np.isfinite(estimates), axis=0)
-    mean = np.nanmean(estimates, axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a column of NaN: NaN, no warning
+        mean = np.nansum(estimates, axis=0) / n
     var = (n - 1) / np.maximum(n, 1) * np.nansum((estimates - mean) ** 2, axis=0)
     return mean, np.sqrt(var)
 

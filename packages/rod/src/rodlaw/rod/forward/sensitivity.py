@@ -197,7 +197,11 @@ class _BandLU:
     def __init__(self, band: np.ndarray, kl: int, ku: int) -> None:
         self.lu, self.piv, info = dgbtrf(band, kl, ku, overwrite_ab=1)
         if info > 0:
-            raise RuntimeError("Factor is exactly singular")
+            raise CollocationError(
+                f"planar_sensitivity: the collocation Jacobian is exactly singular (LAPACK "
+                f"dgbtrf, zero pivot {info} of {band.shape[1]}) at a Newton iterate: the "
+                "iteration left the region it converges in, or the law's stiffness vanishes "
+                "there; give a closer initial state, smaller load steps or a stiffer law")
         self.kl, self.ku = kl, ku
 
     def solve(self, b: np.ndarray) -> np.ndarray:
