@@ -94,6 +94,8 @@ def finished() -> tuple[Library, list[dict[str, Any]]]:
     (lambda d: d["scene"]["calibration"][0].update(follower=True),
      r"\[\[scene.calibration\]\] load 1.*dead"),
     (lambda d: d["scene"]["lattice"].update(cells=3), r"\[scene.lattice\] cells"),
+    (lambda d: d["scene"].update(estimators={"use": ["polynomial"], "clamp_cells": 1}),
+     r"\[scene.estimators\] use: a library fits every sequence with the typed"),
 ])
 def test_schema_errors_name_the_key(change: Any, match: str) -> None:
     d = copy.deepcopy(SMALL)

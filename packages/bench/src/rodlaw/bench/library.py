@@ -115,7 +115,9 @@ def _run_pending(spec: dict[str, Any], pending: list[tuple[int, str]], folder: P
         out[i] = rec
         _write(folder / names[i], rec)
         bad = sum(r["status"] != "ok" for r in out.values())
-        say(f"[{len(out)}/{total}] {i} {seq[:24]}{'...' if len(seq) > 24 else ''} "
+        filled = round(20 * len(out) / max(total, 1))
+        say(f"[{len(out)}/{total}] {'#' * filled}{'.' * (20 - filled)} {i} "
+            f"{seq[:24]}{'...' if len(seq) > 24 else ''} "
             f"{rec['status']} ({time.perf_counter() - t0:.1f} s"
             f"{f', {bad} failed' if bad else ''})")
 

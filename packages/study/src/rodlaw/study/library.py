@@ -431,6 +431,13 @@ def _parse_library(data: Mapping[str, Any], *, name: str | None, source: str,
     lat = scene_raw.get("lattice", {})
     if not isinstance(lat, Mapping):
         raise LibraryError(f"[scene.lattice] must be a table, got {lat!r}")
+    est = scene_raw.get("estimators", {})
+    unused = sorted(set(est) - {"clamp_cells", "tip_cells"}) if isinstance(est, Mapping) else []
+    if unused:
+        raise LibraryError(f"[scene.estimators] {', '.join(unused)}: a library fits every "
+                           "sequence with the typed output-error fit and pools it jointly, so "
+                           "it runs no estimator list; [scene.estimators] takes only "
+                           "clamp_cells and tip_cells (the sample-based pooling's trim)")
     given = [k for k in ("profile", "sequence", "types", "resolved_profile") if k in lat]
     if given:
         raise LibraryError(f"[scene.lattice] {', '.join(given)}: a library's lattices take "
