@@ -74,6 +74,8 @@ _SEQUENCES = ("count", "length", "alphabet", "seed", "list", "file", "types", "h
 STEPS = ("cell", "dinucleotide")
 #: Confidence level of the pooled bands (Student t over the jackknife, n_sequences - 1 dof).
 LEVEL = 0.95
+#: Step halvings of the joint Gauss-Newton fit before it stops where it is.
+_BACKTRACK = 6
 #: Longest sequence written whole into a file name (longer: a prefix and a hash).
 _NAME_LETTERS = 64
 
@@ -945,7 +947,7 @@ def pool_joint(records: Sequence[Mapping[str, Any]], *, length: float,
     chosen, table = (choose_model({k: f["scores"] for k, f in fits.items()},
                                   {k: f["theta"].size for k, f in fits.items()})
                      if model == "auto" else (model, {}))
-    return _joint_result(fits[chosen], chosen, first, letters, level, table, skipped, length)
+    return _joint_result(fits[chosen], chosen, first, letters, level, table, skipped)
 
 
 def _fit_joint(ok: Sequence[Mapping[str, Any]], cts: Sequence[Sequence[str]],
@@ -966,24 +968,27 @@ def _fit_joint(ok: Sequence[Mapping[str, Any]], cts: Sequence[Sequence[str]],
     iterations = 0
     for iterations in range(1, max_iter + 1):  # noqa: B007 (reported below)
         step = np.linalg.solve(G.sum(axis=0), b.sum(axis=0))
-        new = _joint_normal(ok, maps, theta + step, length, states)
-        if new[2] > phi:  # no descent: keep the best
+        for _ in range(_BACKTRACK):  # halve a step that does not descend
+            new = _joint_normal(ok, maps, theta + step, length, states)
+            if new[2] <= phi:
+                break
+            step = step / 2.0
+        else:  # no descent along the Gauss-Newton direction: keep the best
             break
         theta = theta + step
         G, b, phi, R, Js = new
         if np.max(np.abs(step)) < xtol:
             break
     return {"theta": theta, "G": G, "b": b, "phi": phi, "iterations": iterations,
-            "maps": maps, "columns": columns,
+            "maps": maps, "columns": columns, "n_residuals": sum(r.size for r in R),
             "scores": leave_one_out_scores(G, b, R, Js)}
 
 
 def _joint_result(fit: Mapping[str, Any], name: str, first: PooledTypes,
                   letters: Sequence[str], level: float, table: Mapping[str, Any],
-                  skipped: Mapping[str, str], length: float) -> PooledTypes:
+                  skipped: Mapping[str, str]) -> PooledTypes:
     """The chosen joint fit as a :class:`PooledTypes`."""
     ok_n = len(fit["maps"])
-    stations = max(sum(T.shape[0] + 1 for T in fit["maps"]), 1)
     out, terms = _joint_table(fit["theta"], fit["G"], fit["b"], fit["maps"], fit["columns"],
                               len(letters), level)
     for letter, row in first.types.items():
@@ -999,7 +1004,8 @@ def _joint_result(fit: Mapping[str, Any], name: str, first: PooledTypes,
         method=f"joint output-error fit: {what} through the forward solver over every "
                f"training sequence's calibration centerlines (Gauss-Newton, "
                f"{fit['iterations']} iteration(s), RMS misfit "
-               f"{math.sqrt(fit['phi'] / (3 * stations)):.3g} L){chosen}; jackknife over "
+               f"{math.sqrt(fit['phi'] / max(fit['n_residuals'], 1)):.3g} L per "
+               f"coordinate){chosen}; jackknife over "
                "sequences, Student t, log scale")
 
 
