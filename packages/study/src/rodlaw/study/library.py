@@ -24,9 +24,11 @@ pooled from the training sequences in one of three ways, all with a jackknife ov
 for the band (the samples within a sequence are correlated, so sequences are the independent
 units):
 
-* :func:`pool_joint` (the library's law): one EI per letter fitted by Gauss-Newton to every
+* :func:`pool_joint` (the library's law): one EI per type fitted by Gauss-Newton to every
   training sequence's calibration centerlines at once through the forward solver (exact
-  sensitivities, :func:`rodlaw.rod.planar_sensitivity`), started from :func:`pool_fits`;
+  sensitivities, :func:`rodlaw.rod.planar_sensitivity`), started from :func:`pool_fits`,
+  with the clamp cell's factor and the interfaces' factors where the sequences support them
+  (:mod:`rodlaw.study.joint_model`);
 * :func:`pool_fits`: per letter, the mean of the sequences' own fitted compliances
   ``1 / EI``, weighted by their Gauss-Newton precision (no forward solve: instant);
 * :func:`pool_types`: the sample-based fit, one weighted least-squares fit of the compliances
@@ -37,7 +39,7 @@ units):
 Measured on the 200-sequence library of DESIGN.md (packages/bench/README.md): the joint fit
 and the average meet 1 % on the stiffness ratios, the sample-based one does not (~4-5 %: the
 inverse's curvature smooths the contrast between neighbouring cells); held out, the joint
-law predicts best.
+law predicts best (within 0.05 % of L on every held-out sequence with its chosen model).
 """
 
 from __future__ import annotations
@@ -60,9 +62,9 @@ import numpy as np
 from .scene import Scene, SceneError
 
 __all__ = ["STEPS", "Library", "LibraryError", "PooledTypes", "cell_types", "generate_sequences",
-           "load_library",
-           "pool_fits", "pool_joint", "pool_types", "predict_holdout", "reference_stiffness",
-           "run_sequence", "sequence_file_name", "split_holdout", "task_key", "truth_table"]
+           "load_library", "pool_fits", "pool_joint", "pool_types", "predict_holdout",
+           "predict_sequence", "reference_stiffness", "run_sequence", "sequence_file_name",
+           "split_holdout", "task_key", "truth_table"]
 
 log = logging.getLogger("rodlaw.study.library")
 
