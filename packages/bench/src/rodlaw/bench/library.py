@@ -422,7 +422,7 @@ def _scaling_chart(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rodlaw.core import atomic_file
+    from rodlaw.viz import save_figure
 
     fig, ax = plt.subplots(figsize=(5, 3.5))
     try:
@@ -445,8 +445,7 @@ def _scaling_chart(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
                             xytext=(4, 6), fontsize=8)
         ax.legend()
         fig.tight_layout()
-        with atomic_file(path) as tmp:
-            fig.savefig(tmp, dpi=100, format="png")
+        save_figure(fig, path, dpi=100)
     finally:
         plt.close(fig)
 
@@ -467,7 +466,7 @@ def _chart(doc: Mapping[str, Any], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rodlaw.core import atomic_file
+    from rodlaw.viz import save_figure
 
     rows = [(k, v) for k, v in sorted(doc["types"].items())
             if v.get("stiffness_at_zero") is not None]
@@ -490,8 +489,7 @@ def _chart(doc: Mapping[str, Any], path: Path) -> None:
                      "pooled")
         ax.legend()
         fig.tight_layout()
-        with atomic_file(path) as tmp:
-            fig.savefig(tmp, dpi=100, format="png")
+        save_figure(fig, path, dpi=100)
     finally:
         plt.close(fig)
 

@@ -963,10 +963,10 @@ def _fit_joint(ok: Sequence[Mapping[str, Any]], cts: Sequence[Sequence[str]],
     theta = np.zeros(len(columns))
     theta[:start.size] = start[:len(columns)]
     G, b, phi, R, Js = _joint_normal(ok, maps, theta, length, states)
-    Gs = G.sum(axis=0)
-    if np.linalg.cond(Gs) > 1e12:
+    cond = np.linalg.cond(G.sum(axis=0))
+    if cond > 1e12:
         raise np.linalg.LinAlgError(f"{len(columns)} parameters, condition number of the "
-                                    f"normal equations {np.linalg.cond(Gs):.2g}")
+                                    f"normal equations {cond:.2g}")
     iterations = 0
     for iterations in range(1, max_iter + 1):  # noqa: B007 (reported below)
         step = np.linalg.solve(G.sum(axis=0), b.sum(axis=0))

@@ -35,10 +35,11 @@ def _pct(v: Any) -> str:
 
 def _boundary_layers(est: dict[str, Any]) -> str:
     """"; samples within 2 cell(s) of the clamp and 1 of the tip left out of the fits"."""
-    ends = [f"{est[k]} {end}" for k, end in (("clamp_cells", "cell(s) of the clamp"),
-                                            ("tip_cells", "of the tip")) if est.get(k)]
-    if ends and not est.get("clamp_cells"):
-        ends = [f"{est['tip_cells']} cell(s) of the tip"]
+    ends = []
+    if est.get("clamp_cells"):
+        ends.append(f"{est['clamp_cells']} cell(s) of the clamp")
+    if est.get("tip_cells"):
+        ends.append(f"{est['tip_cells']} {'of' if ends else 'cell(s) of'} the tip")
     return f"; samples within {' and '.join(ends)} left out of the fits" if ends else ""
 
 
