@@ -117,18 +117,31 @@ def test_bad_input_is_refused_with_clear_errors() -> None:
 
 
 def test_forward_failures_are_large_residuals_and_non_success_is_reported() -> None:
-    # a softening cubic that peaks below the loads' moment cannot be solved: each failed solve
-    # is a residual of one rod length per coordinate (no crash); started inside the failure
-    # region the penalty is flat, the search cannot leave it, and that is reported
+    # a law no formulation can solve with (below EI = 1 here; a softening law past its peak
+    # under a tip force is no longer one: the collocation solves it where an equilibrium
+    # exists): each failed solve is a residual of one rod length per coordinate (no crash);
+    # started inside the failure region the penalty is flat, the search cannot leave it, and
+    # that is reported
     calls = {"failed": 0}
 
+    class Unsolvable(OddPolynomialLaw):
+        def __init__(self, coef):
+            super().__init__(coef)
+            self.broken = True
+
+        def moment(self, kappa):
+            if getattr(self, "broken", False):
+                raise ValueError("no moment, for the test")
+            return super().moment(kappa)
+
+        def curvature(self, moment):
+            raise NotInvertibleError("no curvature, for the test")
+
     def family(p: np.ndarray) -> OddPolynomialLaw:
-        law = OddPolynomialLaw([p[0], -2.0])
-        try:
-            law.curvature(np.array([0.004 * L]))
-        except NotInvertibleError:
+        if p[0] < 1.0:
             calls["failed"] += 1
-        return law
+            return Unsolvable([p[0], -2.0])
+        return OddPolynomialLaw([p[0], -2.0])
 
     sh = list(shapes("linear"))[:1]
     fit = fit_output_error(family, sh, LOADS[:1], x0=[0.5], bounds=(0.1, 10.0))

@@ -251,3 +251,31 @@ def test_a_field_law_under_a_tip_force_is_not_answered_by_a_falling_branch() -> 
     e = info.value
     assert e.limit_moment == pytest.approx(PEAK, rel=1e-9) and e.s == pytest.approx(0.0)
     assert abs(e.demanded_moment / e.limit_moment - 1) <= 0.02 and e.load_factor < 1
+
+
+class RisingBranch(Cubic):
+    """The cubic softening law with its inverse on the branch through 0 (below the peak):
+    ``check_invertible`` passes, and only a moment past the peak has no curvature."""
+
+    def curvature(self, q):
+        q = np.asarray(q, dtype=float)
+        if np.any(np.abs(q) >= PEAK):
+            raise NotInvertibleError("no curvature on the rising branch past the peak")
+        k = np.zeros_like(q)
+        for _ in range(200):  # Newton from 0 stays on the rising branch below the peak
+            k = k - (self.moment(k) - q) / self.stiffness(k)
+        return k
+
+
+def test_a_law_invertible_below_its_peak_reports_the_limit_past_it() -> None:
+    """The automatic choice shoots (the law inverts at 0); where the load's moments pass the
+    peak the shooting's inverse fails, and the collocation formulation reports the limit."""
+    law = RisingBranch()
+    rod = Rod(L, (law, law), LinearLaw(EI))
+    with pytest.raises(MomentLimitError, match="exceeds the law's limit moment") as info:
+        solve_forward(rod, moment=(0, 0, 1.05 * PEAK))
+    assert info.value.limit_moment == pytest.approx(PEAK, rel=1e-9)
+    below = solve_forward(rod, moment=(0, 0, 0.9 * PEAK))
+    assert below.method == "shooting"
+    ref = solve_forward(_kinked_rod(), moment=(0, 0, 0.9 * PEAK))
+    np.testing.assert_allclose(below.positions, ref.positions, rtol=0, atol=1e-8 * L)

@@ -126,7 +126,7 @@ def test_kink_beyond_the_limit_is_reported_on_both_sides(kink):
     beyond = m["validation"][1]["beyond_limit"]
     assert beyond is not None and beyond["lattice"]["max_load_factor"] < 1
     assert m["selected"]["estimator"] in beyond["agree"]
-    row = m["estimators"][m["selected"]["estimator"]]["validation"][1]
+    row = _selected_rows(m)[1]
     assert row["beyond_limit"] is True and row["centerline_rms_error"] is None
     assert row["demanded_moment"] > row["limit_moment"]
     # a law that carries the load where the lattice cannot is excluded, with the reason

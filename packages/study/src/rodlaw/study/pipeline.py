@@ -1707,7 +1707,7 @@ def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
     oe_rows, oe_sols, oef_rows, oef_sols = None, None, None, None
     if fits.output_error is not None:  # the output-error law against the validation lattices
         with timer("validate"):
-            oe_rows, oe_sols = _validate_output_law(fits.output_error.law, "output-error law",
+            oe_rows, oe_sols = _validate_output_law(fits.output_error.law, OUTPUT_ERROR,
                                                     scene, centerlines, acc, cal.length)
         if not fits.output_error.success:
             acc.failures.append(f"the output-error estimation "
@@ -1716,8 +1716,8 @@ def validate(fits: Fits, scene: Scene, *, timer: Timer | None = None,
     if fits.output_error_field is not None:
         with timer("validate"):
             oef_rows, oef_sols = _validate_output_law(
-                fits.output_error_field.to_law(), "per-cell output-error law", scene,
-                centerlines, acc, cal.length)
+                fits.output_error_field.to_law(), OUTPUT_ERROR_FIELD, scene, centerlines, acc,
+                cal.length)
     return Validation(equilibria=val_eqs, centerlines=centerlines, predictions=acc.predictions,
                       rows=acc.rows, own_failures=acc.own_failures, baselines=acc.baselines,
                       uniform=acc.uniform, output_error_rows=oe_rows, failures=acc.failures,
@@ -1949,21 +1949,27 @@ def _baselines(i: int, ld: LoadSpec, s: np.ndarray, c: np.ndarray, cal: Calibrat
     return usol
 
 
-def _validate_output_law(law: Any, label: str, scene: Scene,
+def _validate_output_law(law: Any, name: str, scene: Scene,
                          centerlines: tuple[tuple[np.ndarray, np.ndarray], ...],
                          acc: _Accumulator, length: float
                          ) -> tuple[list[dict[str, Any]], list[Any]]:
-    """An output-error law's prediction of each validation load: (rows, solutions)."""
+    """An output-error law's prediction of each validation load: (rows, solutions); ``name``
+    the candidate's (:data:`OUTPUT_ERROR`, :data:`OUTPUT_ERROR_FIELD`), listed among the laws
+    that agree with a load beyond the lattice's limit where its rod reports the limit too."""
     from rodlaw.rod import Rod
 
+    label = f"{name} law"
     rows: list[dict[str, Any]] = []
     sols: list[Any] = []
     for i, (ld, (s, c), base) in enumerate(zip(scene.validation, centerlines, acc.baselines,
                                                 strict=True)):
         row: dict[str, Any] = {"force": list(ld.force), "moment": list(ld.moment)}
         if base.get("beyond_limit"):  # no lattice equilibrium: the law must say so too
-            row.update(_beyond_limit_row(Rod(length=length, bending=(law, law)), ld, s,
-                                         False)[0])  # a row that disagrees excludes it
+            beyond, agrees = _beyond_limit_row(Rod(length=length, bending=(law, law)), ld, s,
+                                               False)  # a row that disagrees excludes it
+            row.update(beyond)
+            if agrees:
+                base["beyond_limit"]["agree"].append(name)
             sols.append(None)
             rows.append(row)
             continue

@@ -352,8 +352,9 @@ def _auto_planar(law: Law, L: float, f2: np.ndarray, mp: float, follower: bool, 
                  atol: float, s: np.ndarray, max_nodes: int, max_steps: int = MAX_STEPS
                  ) -> PlanarSolution:
     """Shooting, and the collocation formulation where the shooting fails or finds no stable
-    root (a rod that winds more than half a turn, a law whose inverse runs away, a large
-    dead force whose stable root the scan of tip angles misses); the warnings of the
+    root (a rod that winds more than half a turn, a law whose inverse runs away or does not
+    exist for the moments the load demands, a large dead force whose stable root the scan of
+    tip angles misses); the warnings of the
     formulation whose answer is returned are re-issued."""
     def collocation() -> tuple[PlanarSolution, list[warnings.WarningMessage]]:
         with warnings.catch_warnings(record=True) as caught:
@@ -367,8 +368,8 @@ def _auto_planar(law: Law, L: float, f2: np.ndarray, mp: float, follower: bool, 
         try:
             sol = solve_planar(law, L, np.array([f2[0], f2[1], 0.0]), mp, follower=follower,
                                rtol=rtol, atol=atol, stations=s, max_steps=max_steps)
-        except ShootingError as exc:
-            failure: ShootingError | None = exc
+        except (ShootingError, NotInvertibleError) as exc:  # the latter: the moments the
+            failure: Exception | None = exc               # load demands pass the law's peak
         else:
             failure = None
     if failure is not None:
